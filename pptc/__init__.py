@@ -1,0 +1,52 @@
+"""pptc: practical prescribed-time prescribed-performance control.
+
+Adaptive dynamic surface control with a vanishing σ-modification (Golestani, Song, Liu, Duan & Kong),
+for strict-feedback systems of any order with uncertain time-varying gains, parameters and unmodeled
+dynamics. Equation labels in comments (``eq:mu``, ``eq:alpha1``, ...) are the paper's.
+"""
+
+from pptc.chain import DynamicSignal, StrictFeedbackChain, zero_bound
+from pptc.controller import ControllerSignals, PPTCController, PPTCDesign, StateLayout
+from pptc.functions import (
+    Constant,
+    ExponentialEpsilon,
+    ExponentialFunnel,
+    FlooredExponentialEpsilon,
+    PerformanceRate,
+    TimeFunction,
+    VanishingLeakage,
+    performance_function,
+    rate_function,
+)
+from pptc.reference import ConstantReference, FunctionReference, Reference
+from pptc.simulate import Adaptive, ClosedLoop, FixedStep, Plant, SimulationResult, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Adaptive",
+    "ClosedLoop",
+    "Constant",
+    "ConstantReference",
+    "ControllerSignals",
+    "DynamicSignal",
+    "ExponentialEpsilon",
+    "ExponentialFunnel",
+    "FixedStep",
+    "FlooredExponentialEpsilon",
+    "FunctionReference",
+    "PPTCController",
+    "PPTCDesign",
+    "PerformanceRate",
+    "Plant",
+    "Reference",
+    "SimulationResult",
+    "StateLayout",
+    "StrictFeedbackChain",
+    "TimeFunction",
+    "VanishingLeakage",
+    "performance_function",
+    "rate_function",
+    "simulate",
+    "zero_bound",
+]

@@ -1,0 +1,420 @@
+r"""The paper's adaptive prescribed-time DSC controller (Section 3.2) for a chain of any order n ≥ 1.
+
+The controller is a dynamical system: its state is the named layout
+
+* ``alpha_c`` (m, n−1) -- the outputs α^c_j of the prescribed-time nonlinear filters (``eq:filter1``,
+  ``eq:filteri``),
+* ``theta_hat`` (m, n) -- the estimates ϑ̂_i (``eq:theta1``, ``eq:thetai``, ``eq:thetan``),
+* ``gamma_hat`` (m, n−1) -- the estimates γ̂_j (``eq:gamma1``, ``eq:gammai``),
+* ``r`` (m, 1 or 0) -- the dynamic signal of Lemma 1, when the chain has one,
+
+flattened in that order. :meth:`PPTCController.evaluate` is a pure function of (t, state, chain
+states) returning the control u (``eq:u``), the state derivative and every intermediate signal.
+
+State scale
+-----------
+The law is not invariant to the units of the chain's states: the Young's-inequality terms
+z₁/(4ρ) in ζ₁ and z_i/4 in ζ_i, and κ₁ = λ/(g̲₁ρ), mix them. ``PPTCDesign.state_scale`` = s
+applies the paper's law to the scaled chain x̃ = s·x. For the scaled chain
+
+    ỹ_d = s y_d,  ρ̃ = s ρ,  φ̃_i = s φ_i,  ψ̃_i = s ψ̂_i,  g̃_n = s g_n  (g_i, i < n, unchanged),
+
+so u keeps the plant's units while z_i (i ≥ 2), ω_j and α^c_j are in scaled units. z₁ and the
+funnel test |e| < ρ are unchanged by s. s = 1 is the paper's law verbatim.
+
+Choices the paper leaves open (documented, kept literal)
+--------------------------------------------------------
+* For every step the paper's Φ_i includes the entry z_i/4 (with g_i² in Θ_i) and ζ_i includes the
+  Young's term z_i/4 (z₁/(4ρ) for i = 1); the paper keeps them even at step n, where no filter error
+  follows. We keep them for every n, including n = 1 (the paper's Example 1).
+* ψ̂_{i2} is a function of the dynamic signal r (and, here, of x̄_i and t); the paper writes ψ̂_{12}(z₁, r).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from pptc._validate import per_step, positive
+from pptc.chain import StrictFeedbackChain
+from pptc.functions import (
+    ExponentialEpsilon,
+    PerformanceRate,
+    TimeFunction,
+    VanishingLeakage,
+    performance_function,
+    rate_function,
+)
+from pptc.reference import Reference
+
+_EXAMPLE2_EPSILON = ExponentialEpsilon(rate=0.3)  # ε(t) = exp(−0.3 t), the paper's Example 2
+
+__all__ = ["ControllerSignals", "PPTCController", "PPTCDesign", "StateLayout"]
+
+
+def _gain(name: str, value):
+    """Validate a scalar or per-step gain; broadcast later, when the order is known."""
+    if np.ndim(value) == 0:
+        return positive(name, value)
+    return tuple(positive(f"{name}[{k}]", v) for k, v in enumerate(value))
+
+
+@dataclass(frozen=True)
+class PPTCDesign:
+    """Design of the proposed controller: the time functions and the gains.
+
+    Parameters
+    ----------
+    funnel : TimeFunction
+        The performance function ρ(t) (the paper: :func:`pptc.functions.performance_function`).
+    rate : TimeFunction
+        The rate function σ₁(t) (the paper: :func:`pptc.functions.rate_function`).
+    leakage : TimeFunction
+        The leakage gain σ₂(t) (the paper: :class:`pptc.functions.VanishingLeakage`).
+    epsilon : TimeFunction
+        ε(t) of Definition 2, used in the smooth sign functions and in φ_i.
+    varsigma_z : float or tuple
+        ς_{z_i} > 0 (ς_{z_1} > 1/2), one per step or one for all.
+    varsigma_omega : float or tuple
+        ς_{ω_j} > 0 of the filters, one per filter or one for all.
+    iota_theta : float or tuple
+        Adaptation gains ι_{ϑ_i} > 0.
+    iota_gamma : float or tuple
+        Adaptation gains ι_{γ_j} > 0.
+    state_scale : float
+        s > 0: the law acts on the scaled chain x̃ = s x (see the module docstring).
+    """
+
+    funnel: TimeFunction
+    rate: TimeFunction
+    leakage: TimeFunction
+    epsilon: TimeFunction
+    varsigma_z: float | tuple[float, ...] = 5.0
+    varsigma_omega: float | tuple[float, ...] = 1.0
+    iota_theta: float | tuple[float, ...] = 0.05
+    iota_gamma: float | tuple[float, ...] = 0.1
+    state_scale: float = 1.0
+
+    def __post_init__(self):
+        for name in ("funnel", "rate", "leakage", "epsilon"):
+            f = getattr(self, name)
+            if not isinstance(f, TimeFunction):
+                raise TypeError(f"{name} must have value(t) and derivative(t), got {f!r}")
+        for name in ("varsigma_z", "varsigma_omega", "iota_theta", "iota_gamma"):
+            object.__setattr__(self, name, _gain(name, getattr(self, name)))
+        first = self.varsigma_z if np.ndim(self.varsigma_z) == 0 else self.varsigma_z[0]
+        if not first > 0.5:
+            raise ValueError(f"varsigma_z[0] must be > 1/2 (the condition below eq:V1dot2), got {first}")
+        object.__setattr__(self, "state_scale", positive("state_scale", self.state_scale))
+
+    @classmethod
+    def paper(
+        cls,
+        *,
+        T: float,
+        rho_0: float,
+        rho_T: float,
+        sigma_bar: float = 100.0,
+        upsilon_sigma: float = 0.2,
+        upsilon_rho: float = 1.0,
+        epsilon: TimeFunction = _EXAMPLE2_EPSILON,
+        varsigma_z: float | tuple[float, ...] = 5.0,
+        varsigma_omega: float | tuple[float, ...] = 1.0,
+        iota_theta: float | tuple[float, ...] = 0.05,
+        iota_gamma: float | tuple[float, ...] = 0.1,
+        state_scale: float = 1.0,
+    ) -> PPTCDesign:
+        """The paper's design: ρ and σ from ``eq:mu``, σ₂ vanishing after T. Defaults: Example 2."""
+        rate = rate_function(sigma_bar, T, upsilon_sigma)
+        return cls(
+            funnel=performance_function(rho_0, rho_T, T, upsilon_rho),
+            rate=rate,
+            leakage=VanishingLeakage(rate=rate, epsilon=epsilon),
+            epsilon=epsilon,
+            varsigma_z=varsigma_z,
+            varsigma_omega=varsigma_omega,
+            iota_theta=iota_theta,
+            iota_gamma=iota_gamma,
+            state_scale=state_scale,
+        )
+
+    @property
+    def prescribed_time(self) -> float | None:
+        """T of the rate function when it is a performance-rate function, else None."""
+        return self.rate.T if isinstance(self.rate, PerformanceRate) else None
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Named blocks of a flat state vector: ``fields`` maps a name to its shape."""
+
+    fields: tuple[tuple[str, tuple[int, ...]], ...]
+    slices: dict = field(init=False, repr=False, compare=False)
+    size: int = field(init=False)
+
+    def __post_init__(self):
+        slices, start = {}, 0
+        for name, shape in self.fields:
+            n = int(np.prod(shape))
+            slices[name] = (slice(start, start + n), shape)
+            start += n
+        object.__setattr__(self, "slices", slices)
+        object.__setattr__(self, "size", start)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.fields)
+
+    def unpack(self, vec: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Views of ``vec`` (last axis = the layout), one per field, each reshaped to its shape."""
+        lead = vec.shape[:-1]
+        return tuple(vec[..., sl].reshape(*lead, *shape) for sl, shape in self.slices.values())
+
+    def pack(self, **blocks: np.ndarray) -> np.ndarray:
+        """A flat vector from one array per field (every field required, shapes checked)."""
+        missing = set(self.slices) - set(blocks)
+        if missing:
+            raise ValueError(f"missing state blocks: {sorted(missing)}")
+        out = np.empty(self.size)
+        for name, (sl, shape) in self.slices.items():
+            arr = np.asarray(blocks[name], dtype=float)
+            if arr.shape != shape:
+                raise ValueError(f"state block {name!r} must have shape {shape}, got {arr.shape}")
+            out[sl] = arr.ravel()
+        return out
+
+    def which(self, index: int) -> str:
+        """The field a flat index belongs to."""
+        for name, (sl, _) in self.slices.items():
+            if sl.start <= index < sl.stop:
+                return name
+        raise IndexError(index)
+
+
+class ControllerSignals(NamedTuple):
+    """Everything one evaluation of the law computes (scaled units where noted)."""
+
+    u: np.ndarray  # (m,) control input, eq:u (plant units)
+    derivative: np.ndarray  # (layout.size,) controller state derivative
+    e: np.ndarray  # (m,) tracking error x1 - y_d (plant units)
+    rho: float  # ρ(t) (plant units)
+    z: np.ndarray  # (m, n) z1 = e/ρ, z_i = x̃_i - α^c_{i-1} (eq:z)
+    omega: np.ndarray  # (m, n-1) filter errors ω_j = α^c_j - α_j (eq:w)
+    alpha: np.ndarray  # (m, n-1) virtual controls α_j (eq:alpha1, eq:alphai)
+    varphi: np.ndarray  # (m, n) φ_i of eq:ineq2
+    lam: np.ndarray  # (m,) λ = 1/(1 - z1²)
+    sigma1: float  # σ₁(t)
+    sigma2: float  # σ₂(t)
+    epsilon: float  # ε(t)
+
+
+class PPTCController:
+    """The proposed controller for m independent copies of one strict-feedback chain.
+
+    Parameters
+    ----------
+    chain : StrictFeedbackChain
+        What the controller knows of the plant.
+    design : PPTCDesign
+        Time functions and gains.
+    reference : Reference
+        y_d(t), ẏ_d(t) for each chain, arrays of shape (m,).
+    n_chains : int
+        m ≥ 1, the number of chains evaluated together (axes, Monte Carlo samples).
+    """
+
+    def __init__(self, chain: StrictFeedbackChain, design: PPTCDesign, reference: Reference, n_chains: int = 1):
+        if not isinstance(chain, StrictFeedbackChain):
+            raise TypeError(f"chain must be a StrictFeedbackChain, got {chain!r}")
+        if not isinstance(design, PPTCDesign):
+            raise TypeError(f"design must be a PPTCDesign, got {design!r}")
+        if not isinstance(reference, Reference):
+            raise TypeError(f"reference must have evaluate(t) -> (y_d, dy_d), got {reference!r}")
+        if isinstance(n_chains, bool) or not isinstance(n_chains, int | np.integer) or n_chains < 1:
+            raise ValueError(f"n_chains must be an integer >= 1, got {n_chains!r}")
+        self.chain, self.design, self.reference = chain, design, reference
+        self.m, self.n = int(n_chains), chain.order
+        n = self.n
+        self.varsigma_z = np.array(per_step("varsigma_z", design.varsigma_z, n))
+        self.varsigma_omega = np.array(per_step("varsigma_omega", design.varsigma_omega, max(n - 1, 1)))
+        self.iota_theta = np.array(per_step("iota_theta", design.iota_theta, n))
+        self.iota_gamma = np.array(per_step("iota_gamma", design.iota_gamma, max(n - 1, 1)))
+        s = design.state_scale
+        self.scale = s
+        # Scaled chain: only the last gain multiplies a quantity (u) that is not a chain state.
+        g_low = np.array(chain.g_lower, dtype=float)
+        g_low[-1] *= s
+        self.g_lower = g_low
+        n_r = 1 if chain.dynamic_signal is not None else 0
+        m = self.m
+        self.layout = StateLayout(
+            fields=(
+                ("alpha_c", (m, n - 1)),
+                ("theta_hat", (m, n)),
+                ("gamma_hat", (m, n - 1)),
+                ("r", (m, n_r)),
+            )
+        )
+
+    # ------------------------------------------------------------------ checks and initial state
+    def funnel_ratio(self, t: float, x: np.ndarray) -> np.ndarray:
+        """|z₁| = |x₁ − y_d|/ρ for each chain (≥ 1 means the funnel is breached)."""
+        y_d, _ = self.reference.evaluate(t)
+        return np.abs(x[:, 0] - y_d) / self.design.funnel.value(t)
+
+    def check(self, t0: float, x0: np.ndarray) -> None:
+        """Raise a clear error for inputs the law cannot start from (before any integration)."""
+        m, n = self.m, self.n
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (m, n):
+            raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x0.shape}")
+        if not np.all(np.isfinite(x0)):
+            raise ValueError(f"initial chain states must be finite, got {x0.tolist()}")
+        y_d, dy_d = self.reference.evaluate(t0)
+        for name, arr in (("reference y_d", y_d), ("reference dy_d", dy_d)):
+            if np.shape(arr) != (m,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name}(t0) must be a finite array of shape ({m},), got {arr!r}")
+        for name in ("funnel", "rate", "leakage", "epsilon"):
+            v = getattr(self.design, name).value(t0)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name}(t0={t0}) must be finite and > 0, got {v}")
+        rho0 = self.design.funnel.value(t0)
+        e0 = x0[:, 0] - y_d
+        bad = np.flatnonzero(np.abs(e0) >= rho0)
+        if bad.size:
+            k = int(bad[0])
+            raise ValueError(
+                f"initial tracking error outside the funnel: |e(0)| = |x1 - y_d| = {abs(e0[k]):.6g} "
+                f">= rho(0) = {rho0:.6g} (chain {k}); the barrier needs |e(0)| < rho_0"
+            )
+        r = np.zeros(m)
+        for i in range(n):
+            xbar = x0[:, : i + 1]
+            phi = np.asarray(self.chain.regressors[i](xbar, t0), dtype=float)
+            want = (m, self.chain.regressor_sizes[i])
+            if phi.shape != want:
+                raise ValueError(f"regressors[{i}] must return shape {want}, got {phi.shape}")
+            if not np.all(np.isfinite(phi)):
+                raise ValueError(f"regressors[{i}] returned a non-finite value at t0={t0}: {phi.tolist()}")
+            for name in ("psi_state", "psi_dynamic"):
+                psi = np.asarray(getattr(self.chain, name)[i](xbar, r, t0), dtype=float)
+                if psi.shape != (m,):
+                    raise ValueError(f"{name}[{i}] must return shape ({m},), got {psi.shape}")
+                if not np.all(np.isfinite(psi)):
+                    raise ValueError(f"{name}[{i}] returned a non-finite value at t0={t0}: {psi.tolist()}")
+        ds = self.chain.dynamic_signal
+        if ds is not None:
+            ups = np.asarray(ds.upsilon_bar(x0[:, 0]), dtype=float)
+            if ups.shape != (m,) or not np.all(np.isfinite(ups)):
+                raise ValueError(f"dynamic_signal.upsilon_bar must return a finite array of shape ({m},), got {ups!r}")
+
+    def initial_state(self, t0: float, x0: np.ndarray, theta_hat0=0.0, gamma_hat0=0.0) -> np.ndarray:
+        """The controller state at t0: α^c_j(0) = α_j(0) (``eq:filter1``, ``eq:filteri``), ϑ̂(0), γ̂(0), r(0).
+
+        ``theta_hat0`` and ``gamma_hat0`` broadcast to (m, n) and (m, n−1); the paper's examples start at 0.
+        """
+        x0 = np.asarray(x0, dtype=float)
+        self.check(t0, x0)
+        m, n = self.m, self.n
+        th = np.broadcast_to(np.asarray(theta_hat0, dtype=float), (m, n))
+        ga = np.broadcast_to(np.asarray(gamma_hat0, dtype=float), (m, n - 1))
+        if np.any(ga < 0) or np.any(th < 0):
+            raise ValueError("theta_hat0 and gamma_hat0 must be >= 0 (they estimate norms and bounds)")
+        ds = self.chain.dynamic_signal
+        r0 = np.full((m, 1 if ds is not None else 0), ds.r0 if ds is not None else 0.0)
+        state = self.layout.pack(alpha_c=np.zeros((m, n - 1)), theta_hat=th, gamma_hat=ga, r=r0)
+        self._evaluate(t0, state, x0, initialise=True)  # writes α^c(0) = α(0) into state
+        return state
+
+    # ------------------------------------------------------------------ the law
+    def evaluate(self, t: float, state: np.ndarray, x: np.ndarray) -> ControllerSignals:
+        """Evaluate the law at time t for controller state ``state`` and chain states ``x`` (m, n)."""
+        return self._evaluate(t, state, x, initialise=False)
+
+    def derivative(self, t: float, state: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """The controller state derivative."""
+        return self._evaluate(t, state, x, initialise=False).derivative
+
+    def output(self, t: float, state: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """The control input u (``eq:u``), shape (m,)."""
+        return self._evaluate(t, state, x, initialise=False).u
+
+    def _evaluate(self, t: float, state: np.ndarray, x: np.ndarray, initialise: bool) -> ControllerSignals:
+        m, n, s = self.m, self.n, self.scale
+        d = self.design
+        chain = self.chain
+        alpha_c, theta_hat, gamma_hat, r_blk = self.layout.unpack(state)
+        r = r_blk[:, 0] if r_blk.shape[1] else np.zeros(m)
+
+        rho_p, drho_p = d.funnel.value(t), d.funnel.derivative(t)
+        sigma1, sigma2, eps = d.rate.value(t), d.leakage.value(t), d.epsilon.value(t)
+        eps2 = eps * eps
+        y_d, dy_d = self.reference.evaluate(t)
+
+        rho, drho = s * rho_p, s * drho_p  # funnel of the scaled chain
+        xs = s * x
+        e = x[:, 0] - y_d
+
+        deriv = np.empty(self.layout.size)
+        d_alpha_c, d_theta, d_gamma, d_r = self.layout.unpack(deriv)
+        z = np.empty((m, n))
+        omega = np.zeros((m, n - 1))
+        alpha = np.zeros((m, n - 1))
+        varphi = np.empty((m, n))
+
+        z1 = e / rho_p  # eq:z, z1 = (x1 - α0^c)/ρ, scale-free
+        lam = 1.0 / (1.0 - z1 * z1)  # λ = 1/(1 - z1²), below eq:V1dot
+        z[:, 0] = z1
+        kappa_prev = None
+        u = None
+        for i in range(n):
+            xbar = x[:, : i + 1]
+            phi = s * chain.regressors[i](xbar, t)
+            psi = s * (chain.psi_state[i](xbar, r, t) + chain.psi_dynamic[i](xbar, r, t))
+            if i == 0:
+                kappa = lam / (self.g_lower[0] * rho)  # κ1 = λ/(g̲1 ρ), below eq:V1dot
+                zi = z1
+                zeta = zi / (4.0 * rho) - s * dy_d - drho * zi  # ζ1 = z1/(4ρ) - ẏd - ρ̇ z1
+                # Φ1 = [φ1ᵀ, ψ̂11 + ψ̂12, z1/4]ᵀ
+                Phi_sq = np.sum(phi * phi, axis=1) + psi * psi + (zi / 4.0) ** 2
+                gain = self.varsigma_z[0] * sigma1 * rho * zi  # ς_{z1} σ1 ρ z1 in ᾱ1, eq:alpha1
+            else:
+                zi = xs[:, i] - alpha_c[:, i - 1]  # eq:z, z_i = x_i - α^c_{i-1}
+                kappa = 1.0 / self.g_lower[i]  # κ_i = 1/g̲_i, below eq:V2dot
+                zeta = zi / 4.0 - d_alpha_c[:, i - 1]  # ζ_i = z_i/4 - α̇^c_{i-1}
+                # Φ_i = [(κ_{i-1}/κ_i) z_{i-1}, φ_iᵀ, ψ̂_i1 + ψ̂_i2, z_i/4]ᵀ
+                Phi_sq = (kappa_prev / kappa * z[:, i - 1]) ** 2 + np.sum(phi * phi, axis=1) + psi * psi
+                Phi_sq = Phi_sq + (zi / 4.0) ** 2
+                gain = self.varsigma_z[i] * sigma1 * zi  # ς_{z_i} σ1 z_i in ᾱ_i, eq:alphai / eq:u
+            z[:, i] = zi
+            kz = kappa * zi
+            varphi_i = kz * Phi_sq / np.sqrt(kz * kz * Phi_sq + eps2)  # φ_i, eq:ineq2 / eq:ineq22
+            varphi[:, i] = varphi_i
+            abar = gain + zeta + theta_hat[:, i] * varphi_i  # ᾱ_i, eq:alpha1 / eq:alphai / eq:u
+            a = kz * abar
+            alpha_i = -a * abar / (self.g_lower[i] * np.sqrt(a * a + eps2))  # eq:alpha1 / eq:alphai / eq:u
+            # eq:theta1 / eq:thetai / eq:thetan: ϑ̂̇_i = ι κ_i z_i φ_i - 2ι σ2 ϑ̂_i
+            d_theta[:, i] = self.iota_theta[i] * (kz * varphi_i - 2.0 * sigma2 * theta_hat[:, i])
+            if i < n - 1:
+                if initialise:
+                    alpha_c[:, i] = alpha_i  # α^c_i(0) = α_i(0)
+                w = alpha_c[:, i] - alpha_i  # eq:w, ω_i = α^c_i - α_i
+                g2 = gamma_hat[:, i] ** 2
+                # eq:filter1 / eq:filteri: α̇^c = -ς_ω σ1 ω - κ ω - γ̂² ω / sqrt(γ̂² ω² + ε²)
+                d_alpha_c[:, i] = -(self.varsigma_omega[i] * sigma1 + kappa) * w - g2 * w / np.sqrt(g2 * w * w + eps2)
+                # eq:gamma1 / eq:gammai: γ̂̇ = ι |ω| - 2ι σ2 γ̂
+                d_gamma[:, i] = self.iota_gamma[i] * (np.abs(w) - 2.0 * sigma2 * gamma_hat[:, i])
+                omega[:, i] = w
+                alpha[:, i] = alpha_i
+            else:
+                u = alpha_i  # eq:u
+            kappa_prev = kappa
+        ds = chain.dynamic_signal
+        if ds is not None:
+            d_r[:, 0] = -ds.c_bar * r + ds.upsilon_bar(x[:, 0]) + ds.d  # Lemma 1: ṙ = -c̄ r + Ῡ(x1) + d
+        return ControllerSignals(
+            u=u, derivative=deriv, e=e, rho=rho_p, z=z, omega=omega, alpha=alpha, varphi=varphi,
+            lam=lam, sigma1=sigma1, sigma2=sigma2, epsilon=eps,
+        )

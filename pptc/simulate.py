@@ -1,0 +1,343 @@
+"""Closed-loop simulation of an ODE plant and a controller, one result object.
+
+The closed loop stacks the plant state, the controller state and one quadrature state per chain
+(∫u² dt, so the control energy is integrated to solver accuracy instead of being re-sampled).
+The loop is stepped by hand (scipy's ``OdeSolver`` classes, or a fixed-step RK4) so that a funnel
+breach, a non-finite value or Ctrl-C stops the run with a status saying when and which, and the
+result keeps everything computed up to that time.
+
+Plant contract (:class:`Plant`)::
+
+    plant.state_size                      -> int
+    plant.derivative(t, x, u)             -> ndarray (state_size,)   u: (m,)
+    plant.chain_state(t, x)               -> ndarray (m, n)          the states the controller measures
+
+Controller contract: :class:`pptc.controller.PPTCController` or anything with the same
+``layout``, ``m``, ``n``, ``check``, ``initial_state``, ``evaluate`` and ``funnel_ratio`` members
+(the baselines in :mod:`pptc.baselines` follow it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal, Protocol, runtime_checkable
+
+import numpy as np
+from scipy import integrate
+
+from pptc._validate import positive
+
+__all__ = ["Adaptive", "ClosedLoop", "FixedStep", "Plant", "SimulationResult", "simulate"]
+
+
+@runtime_checkable
+class Plant(Protocol):
+    state_size: int
+
+    def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray: ...
+
+    def chain_state(self, t: float, x: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class Adaptive:
+    """An adaptive scipy solver (``scipy.integrate.RK45``, ``DOP853``, ``LSODA``, ``Radau``, ...)."""
+
+    method: Literal["RK45", "RK23", "DOP853", "LSODA", "Radau", "BDF"] = "RK45"
+    rtol: float = 1e-6
+    atol: float = 1e-9
+    max_step: float = np.inf
+
+    def __post_init__(self):
+        if self.method not in ("RK45", "RK23", "DOP853", "LSODA", "Radau", "BDF"):
+            raise ValueError(f"solver.method must be one of RK45, RK23, DOP853, LSODA, Radau, BDF; got {self.method!r}")
+        positive("solver.rtol", self.rtol)
+        positive("solver.atol", self.atol)
+        positive("solver.max_step", self.max_step if np.isfinite(self.max_step) else 1.0)
+
+
+@dataclass(frozen=True)
+class FixedStep:
+    """Classic fixed-step RK4 with step ``dt`` (each output interval is split into equal steps ≤ dt)."""
+
+    dt: float
+
+    def __post_init__(self):
+        positive("solver.dt", self.dt)
+
+
+class NonFiniteError(ArithmeticError):
+    def __init__(self, t: float, what: str):
+        super().__init__(f"non-finite value in {what} at t = {t:.9g} s")
+        self.t, self.what = t, what
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One closed-loop run. Arrays have a leading time axis of length N; m chains, order n.
+
+    Attributes
+    ----------
+    t : (N,) output times [s]
+    plant_state : (N, plant.state_size)
+    chain_state : (N, m, n) the measured chain states x_i
+    u : (N, m) control input
+    e, rho : (N, m), (N,) tracking error x1 − y_d and the funnel ρ(t)
+    z : (N, m, n) z1 = e/ρ, z_i (eq:z)
+    omega, alpha, alpha_c : (N, m, n−1) filter errors, virtual controls, filter outputs
+    theta_hat : (N, m, n), gamma_hat : (N, m, n−1), r : (N, m, 0 or 1) estimates and dynamic signal
+    sigma1, sigma2, epsilon : (N,) σ₁(t), σ₂(t), ε(t)
+    energy : (N, m) ∫₀ᵗ u² ds, integrated with the loop
+    success : bool, status : str, message : str
+        status is "completed", "funnel_breached", "non_finite", "solver_failed" or "interrupted".
+    t_stop : float, time at which the run stopped (t_eval[-1] when completed)
+    n_rhs : int, number of closed-loop right-hand-side evaluations
+    """
+
+    t: np.ndarray
+    plant_state: np.ndarray
+    chain_state: np.ndarray
+    u: np.ndarray
+    e: np.ndarray
+    rho: np.ndarray
+    z: np.ndarray
+    omega: np.ndarray
+    alpha: np.ndarray
+    alpha_c: np.ndarray
+    theta_hat: np.ndarray
+    gamma_hat: np.ndarray
+    r: np.ndarray
+    sigma1: np.ndarray
+    sigma2: np.ndarray
+    epsilon: np.ndarray
+    energy: np.ndarray
+    success: bool
+    status: str
+    message: str
+    t_stop: float
+    n_rhs: int
+
+    def at(self, t: float) -> int:
+        """Index of the output sample closest to time t."""
+        return int(np.argmin(np.abs(self.t - t)))
+
+
+class ClosedLoop:
+    """Plant and controller stacked into one ODE: y = [x_plant, x_controller, ∫u²]."""
+
+    def __init__(self, plant: Plant, controller):
+        if not isinstance(plant, Plant):
+            raise TypeError(f"plant must have state_size, derivative(t, x, u) and chain_state(t, x), got {plant!r}")
+        self.plant, self.controller = plant, controller
+        self.np_, self.nc = int(plant.state_size), controller.layout.size
+        self.m = controller.m
+        self.size = self.np_ + self.nc + self.m
+        self.n_rhs = 0
+
+    def split(self, y: np.ndarray):
+        return y[: self.np_], y[self.np_ : self.np_ + self.nc], y[self.np_ + self.nc :]
+
+    def initial_state(self, t0: float, x0: np.ndarray, **controller_init) -> np.ndarray:
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (self.np_,):
+            raise ValueError(f"x0 must have shape (plant.state_size,) = ({self.np_},), got {x0.shape}")
+        if not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must be finite, got {x0.tolist()}")
+        xc0 = self.controller.initial_state(t0, self.plant.chain_state(t0, x0), **controller_init)
+        return np.concatenate([x0, xc0, np.zeros(self.m)])
+
+    def signals(self, t: float, y: np.ndarray):
+        xp, xc, _ = self.split(y)
+        return self.controller.evaluate(t, xc, self.plant.chain_state(t, xp))
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        self.n_rhs += 1
+        xp, xc, _ = self.split(y)
+        sig = self.controller.evaluate(t, xc, self.plant.chain_state(t, xp))
+        dxp = self.plant.derivative(t, xp, sig.u)
+        dy = np.concatenate([dxp, sig.derivative, sig.u * sig.u])
+        if not np.all(np.isfinite(dy)):
+            raise NonFiniteError(t, self.describe_nonfinite(dy))
+        return dy
+
+    def describe_nonfinite(self, v: np.ndarray) -> str:
+        k = int(np.flatnonzero(~np.isfinite(v))[0])
+        if k < self.np_:
+            return f"plant state derivative [{k}]"
+        if k < self.np_ + self.nc:
+            return f"controller state derivative '{self.controller.layout.which(k - self.np_)}'"
+        return "control input u"
+
+    def breach(self, t: float, y: np.ndarray) -> np.ndarray:
+        """|z₁| per chain at (t, y)."""
+        xp, _, _ = self.split(y)
+        return self.controller.funnel_ratio(t, self.plant.chain_state(t, xp))
+
+
+def _bisect_breach(loop: ClosedLoop, dense, t_lo: float, t_hi: float, iters: int = 60) -> float:
+    """First time in (t_lo, t_hi] where max |z₁| reaches 1, on the step's dense output."""
+    for _ in range(iters):
+        tm = 0.5 * (t_lo + t_hi)
+        ym = dense(tm)
+        if np.all(np.isfinite(ym)) and np.max(loop.breach(tm, ym)) < 1.0:
+            t_lo = tm
+        else:
+            t_hi = tm
+        if t_hi - t_lo <= 1e-12 * max(1.0, abs(t_hi)):
+            break
+    return t_hi
+
+
+def simulate(
+    plant: Plant,
+    controller,
+    x0: np.ndarray,
+    t_eval: np.ndarray,
+    solver: Adaptive | FixedStep = Adaptive(),
+    progress: Callable[[float], None] | None = None,
+    **controller_init,
+) -> SimulationResult:
+    """Simulate the closed loop from ``x0`` at ``t_eval[0]`` and sample it at ``t_eval``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The ODE plant (see the module docstring).
+    controller
+        A controller following the :class:`pptc.controller.PPTCController` contract.
+    x0 : ndarray (plant.state_size,)
+        Initial plant state.
+    t_eval : ndarray (N,)
+        Strictly increasing output times; the run spans [t_eval[0], t_eval[-1]].
+    solver : Adaptive or FixedStep
+        Integration method.
+    progress : callable, optional
+        Called with the current time after each solver step (for progress bars).
+    **controller_init
+        Passed to ``controller.initial_state`` (e.g. ``theta_hat0``).
+
+    Returns
+    -------
+    SimulationResult
+        Everything sampled at the output times reached before the run stopped.
+    """
+    t_eval = np.asarray(t_eval, dtype=float)
+    if t_eval.ndim != 1 or t_eval.size < 2 or not np.all(np.diff(t_eval) > 0) or not np.all(np.isfinite(t_eval)):
+        raise ValueError("t_eval must be a finite, strictly increasing 1-D array with at least 2 times")
+    if not isinstance(solver, Adaptive | FixedStep):
+        raise TypeError(f"solver must be Adaptive(...) or FixedStep(...), got {solver!r}")
+    loop = ClosedLoop(plant, controller)
+    y0 = loop.initial_state(float(t_eval[0]), x0, **controller_init)
+
+    times: list[float] = [float(t_eval[0])]
+    states: list[np.ndarray] = [y0.copy()]
+    status, message, t_stop = "completed", "", float(t_eval[-1])
+
+    def stop_breach(t_b: float, y_b):
+        ratio = loop.breach(t_b, y_b) if np.all(np.isfinite(y_b)) else np.full(loop.m, np.nan)
+        k = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
+        return ("funnel_breached", f"funnel breached at t = {t_b:.9g} s: |z1| = |e|/rho reached 1 (chain {k})")
+
+    try:
+        if isinstance(solver, FixedStep):
+            y, t = y0.copy(), float(t_eval[0])
+            for t_next in t_eval[1:]:
+                k = max(1, int(np.ceil((t_next - t) / solver.dt - 1e-9)))
+                h = (t_next - t) / k
+                for j in range(k):
+                    ta = t + j * h
+                    k1 = loop.rhs(ta, y)
+                    k2 = loop.rhs(ta + 0.5 * h, y + 0.5 * h * k1)
+                    k3 = loop.rhs(ta + 0.5 * h, y + 0.5 * h * k2)
+                    k4 = loop.rhs(ta + h, y + h * k3)
+                    y_new = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                    tb = ta + h if j < k - 1 else float(t_next)
+                    if not np.all(np.isfinite(y_new)):
+                        raise NonFiniteError(tb, loop.describe_nonfinite(y_new))
+                    if np.max(loop.breach(tb, y_new)) >= 1.0:
+                        status, message = stop_breach(tb, y_new)
+                        t_stop = tb
+                        raise StopIteration
+                    y = y_new
+                t = float(t_next)
+                times.append(t)
+                states.append(y.copy())
+                if progress is not None:
+                    progress(t)
+        else:
+            cls = getattr(integrate, solver.method)
+            ode = cls(loop.rhs, float(t_eval[0]), y0, float(t_eval[-1]), rtol=solver.rtol, atol=solver.atol,
+                      max_step=solver.max_step)
+            i_next = 1
+            while ode.status == "running":
+                t_old = ode.t
+                msg = ode.step()
+                if ode.status == "failed":
+                    status, message, t_stop = "solver_failed", f"solver failed at t = {ode.t:.9g} s: {msg}", ode.t
+                    break
+                if not np.all(np.isfinite(ode.y)):
+                    raise NonFiniteError(ode.t, loop.describe_nonfinite(ode.y))
+                dense = None
+                if np.max(loop.breach(ode.t, ode.y)) >= 1.0:
+                    dense = ode.dense_output()
+                    t_b = _bisect_breach(loop, dense, t_old, ode.t)
+                    while i_next < t_eval.size and t_eval[i_next] < t_b:
+                        times.append(float(t_eval[i_next]))
+                        states.append(dense(t_eval[i_next]))
+                        i_next += 1
+                    status, message = stop_breach(t_b, dense(t_b))
+                    t_stop = t_b
+                    break
+                if i_next < t_eval.size and t_eval[i_next] <= ode.t:
+                    dense = dense or ode.dense_output()
+                    while i_next < t_eval.size and t_eval[i_next] <= ode.t:
+                        times.append(float(t_eval[i_next]))
+                        states.append(ode.y.copy() if t_eval[i_next] == ode.t else dense(t_eval[i_next]))
+                        i_next += 1
+                if progress is not None:
+                    progress(ode.t)
+    except StopIteration:
+        pass
+    except NonFiniteError as exc:
+        status, message, t_stop = "non_finite", str(exc), exc.t
+    except KeyboardInterrupt:
+        status, message, t_stop = "interrupted", f"interrupted by the user at t = {times[-1]:.9g} s", times[-1]
+
+    return _collect(loop, np.array(times), np.array(states), status, message, t_stop)
+
+
+def _collect(loop: ClosedLoop, t: np.ndarray, Y: np.ndarray, status: str, message: str, t_stop: float):
+    ctrl = loop.controller
+    N, m, n = t.size, ctrl.m, ctrl.n
+    rows = [loop.signals(float(tk), yk) for tk, yk in zip(t, Y, strict=True)]
+    xp = Y[:, : loop.np_]
+    xc = Y[:, loop.np_ : loop.np_ + loop.nc]
+    alpha_c, theta_hat, gamma_hat, r = ctrl.layout.unpack(xc)
+    chain = np.stack([loop.plant.chain_state(float(tk), xk) for tk, xk in zip(t, xp, strict=True)])
+    if status == "completed":
+        message = f"completed: t = {t[-1]:.9g} s reached, funnel kept"
+    return SimulationResult(
+        t=t,
+        plant_state=xp,
+        chain_state=chain.reshape(N, m, n),
+        u=np.array([s.u for s in rows]),
+        e=np.array([s.e for s in rows]),
+        rho=np.array([s.rho for s in rows]),
+        z=np.array([s.z for s in rows]),
+        omega=np.array([s.omega for s in rows]).reshape(N, m, n - 1),
+        alpha=np.array([s.alpha for s in rows]).reshape(N, m, n - 1),
+        alpha_c=np.array(alpha_c),
+        theta_hat=np.array(theta_hat),
+        gamma_hat=np.array(gamma_hat),
+        r=np.array(r),
+        sigma1=np.array([s.sigma1 for s in rows]),
+        sigma2=np.array([s.sigma2 for s in rows]),
+        epsilon=np.array([s.epsilon for s in rows]),
+        energy=Y[:, loop.np_ + loop.nc :],
+        success=status == "completed",
+        status=status,
+        message=message,
+        t_stop=float(t_stop),
+        n_rhs=loop.n_rhs,
+    )

@@ -1,0 +1,219 @@
+r"""The paper's benchmark plants and runners.
+
+Example 1 (``eq:first-order sys``)::
+
+    ẋ = g(t) u + θ(t) φ(x),  g(t) = 1 − 0.5 cos(t x),  θ(t) = 1 + 0.5 sin t,  φ(x) = x sin x,  x(0) = 2,
+
+controlled to zero with T = 0.5, υ_σ = 0.4, ρ₀ = 3, ρ_T = 0.2, υ_ρ = 1, ς_z = 1, ε = exp(−0.1 t),
+ι_ϑ = 0.1 for σ̄ ∈ {20, 30, 50, 100}. Choices the paper does not state (documented, parameters):
+g̲ = 0.5 (the lower bound of g), ϑ̂(0) = 0, horizon 10 s, energy = ∫₀¹⁰ u² dt.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+import pptc
+from scenarios.registry import RunContext, RunOutput, Scenario
+
+__all__ = ["EX1", "Example1Config", "Example1Plant", "SolverConfig", "example1_controller", "run_example1"]
+
+PAPER_TABLE1_ENERGY = {20.0: 1066.0, 30.0: 1128.0, 50.0: 1231.0, 100.0: 1422.0}
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    """Integration of the closed loop: an adaptive scipy method, or fixed-step ``rk4`` with step ``dt``."""
+
+    method: Literal["RK45", "RK23", "DOP853", "LSODA", "Radau", "BDF", "rk4"] = "RK45"
+    rtol: float = 1e-8  # adaptive methods only
+    atol: float = 1e-10  # adaptive methods only
+    dt: float = 1e-4  # rk4 only [s]
+
+    def build(self) -> pptc.Adaptive | pptc.FixedStep:
+        if self.method == "rk4":
+            return pptc.FixedStep(dt=self.dt)
+        return pptc.Adaptive(method=self.method, rtol=self.rtol, atol=self.atol)
+
+    def __post_init__(self):
+        self.build()  # validates the numbers
+
+
+class Example1Plant:
+    """ẋ = g(t)u + θ(t)φ(x) of ``eq:first-order sys``; the chain state is x itself (m = 1, n = 1)."""
+
+    state_size = 1
+
+    def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        g = 1.0 - 0.5 * np.cos(t * x[0])
+        theta = 1.0 + 0.5 * np.sin(t)
+        return np.array([g * u[0] + theta * x[0] * np.sin(x[0])])
+
+    def chain_state(self, t: float, x: np.ndarray) -> np.ndarray:
+        return x.reshape(1, 1)
+
+
+def _ex1_regressor(xbar: np.ndarray, t: float) -> np.ndarray:
+    return xbar * np.sin(xbar)  # φ(x) = x sin x
+
+
+@dataclass(frozen=True)
+class Example1Config:
+    """Example 1 of the paper. Units: seconds; x is dimensionless."""
+
+    sigma_bars: tuple[float, ...] = (20.0, 30.0, 50.0, 100.0)
+    T: float = 0.5  # prescribed time [s]
+    upsilon_sigma: float = 0.4
+    rho_0: float = 3.0
+    rho_T: float = 0.2
+    upsilon_rho: float = 1.0
+    varsigma_z: float = 1.0
+    iota_theta: float = 0.1
+    epsilon_rate: float = 0.1  # ε(t) = exp(−a t)
+    g_lower: float = 0.5  # unstated in the paper: min of 1 − 0.5 cos(t x)
+    x0: float = 2.0
+    theta_hat0: float = 0.0  # unstated in the paper
+    t_final: float = 10.0  # horizon [s], unstated in the paper
+    output_dt: float = 1e-3  # sampling of the saved series [s]
+    solver: SolverConfig = field(default_factory=SolverConfig)
+
+    def __post_init__(self):
+        if len(self.sigma_bars) == 0:
+            raise ValueError("sigma_bars must list at least one sigma_bar")
+        for k, sb in enumerate(self.sigma_bars):
+            if not sb > 1.0:
+                raise ValueError(f"sigma_bars[{k}] must be > 1, got {sb}")
+        for name in ("T", "t_final", "output_dt"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not self.t_final > self.T:
+            raise ValueError(f"t_final must be > T = {self.T}, got {self.t_final}")
+
+
+def example1_controller(cfg: Example1Config, sigma_bar: float) -> pptc.PPTCController:
+    """The proposed controller for Example 1 with rate-function level σ̄."""
+    chain = pptc.StrictFeedbackChain(
+        order=1, g_lower=(cfg.g_lower,), regressors=(_ex1_regressor,), regressor_sizes=(1,)
+    )
+    design = pptc.PPTCDesign.paper(
+        T=cfg.T,
+        rho_0=cfg.rho_0,
+        rho_T=cfg.rho_T,
+        sigma_bar=sigma_bar,
+        upsilon_sigma=cfg.upsilon_sigma,
+        upsilon_rho=cfg.upsilon_rho,
+        epsilon=pptc.ExponentialEpsilon(rate=cfg.epsilon_rate),
+        varsigma_z=cfg.varsigma_z,
+        iota_theta=cfg.iota_theta,
+    )
+    return pptc.PPTCController(chain, design, pptc.ConstantReference((0.0,)))
+
+
+def output_grid(t_final: float, dt: float, must_include: tuple[float, ...] = ()) -> np.ndarray:
+    """0, dt, 2dt, ..., t_final, plus the listed times (e.g. T), sorted and unique."""
+    n = max(2, round(t_final / dt) + 1)
+    grid = np.linspace(0.0, t_final, n)
+    return np.unique(np.concatenate([grid, [t for t in must_include if 0 < t < t_final]]))
+
+
+def run_example1(cfg: Example1Config, ctx: RunContext) -> RunOutput:
+    t_eval = output_grid(cfg.t_final, cfg.output_dt, (cfg.T,))
+    solver = cfg.solver.build()
+    controllers = {sb: example1_controller(cfg, sb) for sb in cfg.sigma_bars}  # validates before running
+    metrics, series, statuses = {}, {}, []
+    for sb, ctrl in controllers.items():
+        key = f"{sb:g}"
+        res = pptc.simulate(
+            Example1Plant(), ctrl, np.array([cfg.x0]), t_eval, solver=solver, theta_hat0=cfg.theta_hat0,
+            progress=(lambda t, _sb=sb: ctx.progress(t, cfg.t_final)) if ctx.progress else None,
+        )
+        x = res.chain_state[:, 0, 0]
+        i_T = int(np.flatnonzero(res.t == cfg.T)[0]) if np.any(res.t == cfg.T) else None
+        metrics[key] = {
+            "x_T": float(x[i_T]) if i_T is not None else None,
+            "max_ratio": float(np.max(np.abs(res.z[:, 0, 0]))),
+            "x_10": float(x[-1]) if res.success else None,
+            "u_0": float(res.u[0, 0]),
+            "u_max": float(np.max(np.abs(res.u[:, 0]))),
+            "energy": float(res.energy[-1, 0]) if res.success else None,
+            "theta_final": float(res.theta_hat[-1, 0, 0]),
+            "theta_max": float(np.max(res.theta_hat[:, 0, 0])),
+            "status": res.status,
+            "n_rhs": res.n_rhs,
+        }
+        statuses.append((key, res.status, res.message))
+        for name, arr in (
+            ("t", res.t), ("x", x), ("u", res.u[:, 0]), ("rho", res.rho), ("theta_hat", res.theta_hat[:, 0, 0]),
+            ("energy", res.energy[:, 0]), ("sigma1", res.sigma1), ("sigma2", res.sigma2),
+        ):
+            series[f"{key}/{name}"] = arr
+        if res.status == "interrupted":
+            break
+    bad = [s for s in statuses if s[1] != "completed"]
+    status = bad[0][1] if bad else "completed"
+    message = "; ".join(f"sigma_bar={k}: {m}" for k, _, m in statuses)
+    metrics["paper_table1_energy"] = {f"{k:g}": v for k, v in PAPER_TABLE1_ENERGY.items()}
+    comparison = _ex1_comparison(metrics, cfg)
+    metrics["comparison"] = comparison
+    return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
+                     table=_ex1_table(metrics, cfg) + "\n" + comparison)
+
+
+def _ex1_table(metrics: dict, cfg: Example1Config) -> str:
+    def f(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    head = (f"{'sigma_bar':>9} {'x(T)':>11} {'max|x|/rho':>10} {'x(10s)':>11} {'u(0)':>8} {'max|u|':>8}"
+            f" {'int u^2':>9} {'paper':>7} {'theta_hat(10s)':>14}")
+    lines = [f"Example 1 (T = {cfg.T} s, horizon {cfg.t_final:g} s, energy = int_0^{cfg.t_final:g} u^2 dt)", head]
+    for sb in cfg.sigma_bars:
+        m = metrics.get(f"{sb:g}")
+        if m is None:
+            continue
+        paper = PAPER_TABLE1_ENERGY.get(sb)
+        lines.append(
+            f"{sb:>9g} {f(m['x_T'], '11.4e')} {m['max_ratio']:>10.4f} {f(m['x_10'], '11.4e')} {m['u_0']:>8.4f}"
+            f" {m['u_max']:>8.3f} {f(m['energy'], '9.2f')} {f(paper, '7.0f')} {m['theta_final']:>14.3e}"
+        )
+    return "\n".join(lines)
+
+
+def _ex1_comparison(metrics: dict, cfg: Example1Config) -> str:
+    """A sentence on what agrees with the paper and what does not, computed from this run."""
+    rows = [(sb, metrics[f"{sb:g}"]) for sb in cfg.sigma_bars if f"{sb:g}" in metrics]
+    if any(m["energy"] is None or m["x_T"] is None for _, m in rows):
+        return "Comparison with the paper skipped: not every run completed."
+    xT = [abs(m["x_T"]) for _, m in rows]
+    en = [m["energy"] for _, m in rows]
+    u0 = [m["u_0"] for _, m in rows]
+    inside = all(m["max_ratio"] < 1 for _, m in rows)
+    dec = all(a > b for a, b in itertools.pairwise(xT))
+    inc = all(a < b for a, b in itertools.pairwise(en))
+    same_u0 = max(u0) - min(u0) <= 1e-12 * max(1.0, max(abs(v) for v in u0))
+    paired = [(m["energy"], PAPER_TABLE1_ENERGY[sb]) for sb, m in rows if sb in PAPER_TABLE1_ENERGY]
+    parts = [
+        f"Paper's qualitative claims: |x| < rho throughout: {'yes' if inside else 'NO'}; "
+        f"|x(T)| decreasing in sigma_bar: {'yes' if dec else 'NO'}; u(0) identical for all sigma_bar: "
+        f"{'yes' if same_u0 else 'NO'}; energy increasing in sigma_bar: {'yes' if inc else 'NO'}."
+    ]
+    if paired:
+        ratios = [p / o for o, p in paired]
+        parts.append(
+            f"Magnitudes: our int_0^{cfg.t_final:g} u^2 dt is {min(ratios):.1f}-{max(ratios):.1f} times smaller"
+            f" than the paper's Table 1 ({', '.join(f'{o:.1f} vs {p:.0f}' for o, p in paired)})."
+            " The paper states neither its energy definition nor its horizon; we do not fit to it,"
+            " and the absolute values do not agree."
+        )
+    return " ".join(parts)
+
+
+EX1 = Scenario(
+    name="paper-ex1",
+    summary="The paper's Example 1: first-order plant, proposed controller for sigma_bar in {20, 30, 50, 100}",
+    config_type=Example1Config,
+    run=run_example1,
+)

@@ -1,0 +1,73 @@
+"""The run folder: ``config.toml``, ``summary.json``, ``timeseries.npz`` -- each written atomically.
+
+Every file is written to a temporary name in the same folder, flushed and fsync'ed, then renamed
+over the final name, so a crash or Ctrl-C never leaves a half-written file behind.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+__all__ = ["atomic_write_bytes", "jsonable", "write_config", "write_summary", "write_timeseries"]
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file + fsync + rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp creates 0600; give the file the usual permissions
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def jsonable(v: Any) -> Any:
+    """Numbers, arrays and nested containers as JSON-safe values (non-finite floats become null)."""
+    if isinstance(v, dict):
+        return {str(k): jsonable(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return jsonable(v.tolist())
+    if isinstance(v, np.bool_ | bool):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, float | np.floating):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    return v
+
+
+def write_summary(folder: str | Path, summary: dict[str, Any]) -> Path:
+    text = json.dumps(jsonable(summary), indent=2, allow_nan=False) + "\n"
+    return atomic_write_bytes(Path(folder) / "summary.json", text.encode())
+
+
+def write_timeseries(folder: str | Path, series: dict[str, np.ndarray]) -> Path:
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in series.items()})
+    return atomic_write_bytes(Path(folder) / "timeseries.npz", buf.getvalue())
+
+
+def write_config(folder: str | Path, toml_text: str) -> Path:
+    return atomic_write_bytes(Path(folder) / "config.toml", toml_text.encode())
