@@ -23,6 +23,7 @@ __all__ = ["SCENARIOS", "RunContext", "RunOutput", "Scenario", "get_scenario", "
 # name -> "module:attribute"; imported on first use.
 SCENARIOS: dict[str, str] = {
     "paper-ex1": "scenarios.paper:EX1",
+    "paper-ex2": "scenarios.paper_ex2:EX2",
     "open-loop": "scenarios.open_loop:SCENARIO",
 }
 
