@@ -67,6 +67,10 @@ class FixedStep:
         positive("solver.dt", self.dt)
 
 
+# A solver that stalls with |z1| above this has met the barrier (λ = 1/(1 − z1²) ≥ 500).
+BARRIER_LIMIT = 0.999
+
+
 class NonFiniteError(ArithmeticError):
     def __init__(self, t: float, what: str):
         super().__init__(f"non-finite value in {what} at t = {t:.9g} s")
@@ -233,6 +237,7 @@ def simulate(
     times: list[float] = [float(t_eval[0])]
     states: list[np.ndarray] = [y0.copy()]
     status, message, t_stop = "completed", "", float(t_eval[-1])
+    last_good = [float(t_eval[0]), y0]  # the latest accepted state, kept when a run stops between samples
 
     def stop_breach(t_b: float, y_b):
         ratio = loop.breach(t_b, y_b) if np.all(np.isfinite(y_b)) else np.full(loop.m, np.nan)
@@ -260,6 +265,7 @@ def simulate(
                         t_stop = tb
                         raise StopIteration
                     y = y_new
+                    last_good[:] = [tb, y]
                 t = float(t_next)
                 times.append(t)
                 states.append(y.copy())
@@ -275,10 +281,19 @@ def simulate(
                 msg = ode.step()
                 if ode.status == "failed":
                     status, message, t_stop = "solver_failed", f"solver failed at t = {ode.t:.9g} s: {msg}", ode.t
+                    ratios = loop.breach(ode.t, ode.y) if np.all(np.isfinite(ode.y)) else np.zeros(loop.m)
+                    ratio, k = float(np.max(ratios)), int(np.argmax(ratios))
+                    if ratio > BARRIER_LIMIT:
+                        # The barrier gain λ = 1/(1 − z1²) grew without bound: the error met the funnel.
+                        status = "funnel_breached"
+                        message = (f"funnel breached at t = {ode.t:.9g} s: |z1| = |e|/rho = {ratio:.6f} reached the"
+                                   f" barrier (chain {k}) and the solver could not continue ({msg})")
                     break
                 if not np.all(np.isfinite(ode.y)):
                     raise NonFiniteError(ode.t, loop.describe_nonfinite(ode.y))
                 dense = None
+                if np.max(loop.breach(ode.t, ode.y)) < 1.0:
+                    last_good[:] = [ode.t, ode.y.copy()]
                 if np.max(loop.breach(ode.t, ode.y)) >= 1.0:
                     dense = ode.dense_output()
                     t_b = _bisect_breach(loop, dense, t_old, ode.t)
@@ -301,9 +316,17 @@ def simulate(
         pass
     except NonFiniteError as exc:
         status, message, t_stop = "non_finite", str(exc), exc.t
+        ratios = loop.breach(last_good[0], last_good[1])
+        if np.max(ratios) > BARRIER_LIMIT:
+            status = "funnel_breached"
+            message = (f"funnel breached: |z1| = {np.max(ratios):.6f} (chain {int(np.argmax(ratios))}) at"
+                       f" t = {last_good[0]:.9g} s, then {exc}")
     except KeyboardInterrupt:
         status, message, t_stop = "interrupted", f"interrupted by the user at t = {times[-1]:.9g} s", times[-1]
 
+    if status != "completed" and last_good[0] > times[-1]:
+        times.append(last_good[0])
+        states.append(np.array(last_good[1]))
     return _collect(loop, np.array(times), np.array(states), status, message, t_stop)
 
 
