@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import json
+import os
 import platform
 import sys
 import time
@@ -129,13 +130,26 @@ def cmd_run(args) -> int:
         wall_time_s=wall,
         sim_time_s=float(t_series[-1]) if t_series is not None and len(t_series) else None,
     )
+    if scenario.record is not None and not args.no_record:
+        rrd = out / "recording.rrd"
+        try:
+            scenario.record(result, rrd, f"{out.name}-seed{args.seed}", args.spawn)
+            summary["recording"] = str(rrd.name)
+        except KeyboardInterrupt:
+            summary.update(status="interrupted", message=result.message + "; interrupted while writing the recording")
+        if args.spawn and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            print("pptc: no display found: not opening a live viewer; the recording is in the run folder",
+                  file=sys.stderr)
     write_summary(out, summary)
     if not args.quiet:
         if result.table:
             print(result.table)
-        print(f"status: {result.status} ({result.message})")
+        print(f"status: {summary['status']} ({summary['message']})")
         print(f"run folder: {out}")
-    return _exit_code(result.status)
+        if "recording" in summary:
+            print(f"recording: {out / summary['recording']}  (open it with: rerun {out / summary['recording']}"
+                  f"  or  pptc view {out})")
+    return _exit_code(summary["status"])
 
 
 def _plain(cfg):
@@ -166,6 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override a config value; VALUE is TOML (30.0, [0.0, 0.0, 1.0], \"pptc\"), else a string")
     sp.add_argument("--seed", type=int, default=0, help="random seed (sensor noise, dispersions)")
     sp.add_argument("--no-record", action="store_true", help="do not write a Rerun recording")
+    sp.add_argument("--spawn", action="store_true", help="also open a live Rerun viewer (only where a display exists)")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     sp.set_defaults(func=cmd_run)
     return p

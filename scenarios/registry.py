@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -71,6 +72,8 @@ class Scenario:
     summary: str
     config_type: type
     run: Callable[[Any, RunContext], RunOutput]
+    # record(output, path, recording_id, spawn) writes the run's Rerun recording; None: nothing to record yet
+    record: Callable[[RunOutput, Path, str, bool], None] | None = None
 
 
 def scenario_names() -> list[str]:

@@ -109,3 +109,25 @@ def test_funnel_breach_exits_1_and_keeps_the_folder(tmp_path):
     assert s["status"] == "funnel_breached" and "funnel breached at t = " in s["message"]
     ts = np.load(tmp_path / "timeseries.npz")
     assert ts["20/t"].size > 1 and np.all(np.abs(ts["20/x"]) < ts["20/rho"])
+
+
+def test_recording_of_example1_holds_the_run(tmp_path):
+    from tests.rrd import entity_paths, series, text_logs
+
+    p = run("run", "paper-ex1", "--out", str(tmp_path), "--quiet", "--set", "sigma_bars=[20.0, 50.0]")
+    assert p.returncode == 0, p.stderr
+    rrd = tmp_path / "recording.rrd"
+    paths = entity_paths(rrd)
+    for e in ("/x/sigma_bar_20", "/x/sigma_bar_50", "/x/funnel", "/u/sigma_bar_20", "/theta_hat/sigma_bar_50",
+              "/gains/sigma_bar_20", "/events"):
+        assert e in paths, paths
+    ts = np.load(tmp_path / "timeseries.npz")
+    t, x = series(rrd, "/x/sigma_bar_50")
+    assert np.allclose(t, ts["50/t"], atol=1e-9) and np.array_equal(x[:, 0], ts["50/x"])
+    _, funnel = series(rrd, "/x/funnel")
+    assert np.array_equal(funnel[:, 0], ts["20/rho"]) and np.array_equal(funnel[:, 1], -ts["20/rho"])
+    _, u = series(rrd, "/u/sigma_bar_20")
+    assert np.array_equal(u[:, 0], ts["20/u"])
+    events = text_logs(rrd)
+    assert any("prescribed time T = 0.5 s reached" in e for _, e in events)
+    assert any(t_ == 10.0 and "status completed" in e for t_, e in events)
