@@ -208,6 +208,7 @@ class ControllerSignals(NamedTuple):
     sigma1: float  # σ₁(t)
     sigma2: float  # σ₂(t)
     epsilon: float  # ε(t)
+    decay: np.ndarray  # (layout.size,) a ≥ 0 with derivative = b − a·state (the linear part of each law)
 
 
 class PPTCController:
@@ -341,6 +342,23 @@ class PPTCController:
         """The control input u (``eq:u``), shape (m,)."""
         return self._evaluate(t, state, x, initialise=False).u
 
+    def advance(self, t: float, state: np.ndarray, x: np.ndarray, dt: float) -> tuple[np.ndarray, ControllerSignals]:
+        """One sampled-data step of the controller: the state at t + dt with x held over the step.
+
+        Every law of the controller has the form ẋ_c = b − a·x_c with a ≥ 0 (the filter gain
+        ς_ω σ₁ + κ_j, the leakage 2ισ₂, the decay c̄ of r). The step is exponential Euler,
+        x_c ← x_c e^{−a dt} + b (1 − e^{−a dt})/a, with a and b frozen at t: exact for the linear part,
+        so the update stays stable whatever a·dt (κ₁ = λ/(g̲₁ρ) grows like 1/ρ_T, and explicit Euler on
+        the filters diverges once κ₁·dt > 2). Returns the new state and the signals at t (with u).
+        """
+        sig = self._evaluate(t, state, x, initialise=False)
+        a = sig.decay
+        ah = a * dt
+        # (1 − e^{−ah})/a without cancellation; → dt as a → 0
+        phi = np.where(ah > 1e-8, -np.expm1(-ah) / np.where(a > 0, a, 1.0), dt * (1.0 - 0.5 * ah))
+        b = sig.derivative + a * state
+        return state * np.exp(-ah) + b * phi, sig
+
     def _evaluate(self, t: float, state: np.ndarray, x: np.ndarray, initialise: bool) -> ControllerSignals:
         m, n, s = self.m, self.n, self.scale
         d = self.design
@@ -359,6 +377,8 @@ class PPTCController:
 
         deriv = np.empty(self.layout.size)
         d_alpha_c, d_theta, d_gamma, d_r = self.layout.unpack(deriv)
+        decay = np.empty(self.layout.size)
+        a_alpha_c, a_theta, a_gamma, a_r = self.layout.unpack(decay)
         z = np.empty((m, n))
         omega = np.zeros((m, n - 1))
         alpha = np.zeros((m, n - 1))
@@ -397,15 +417,19 @@ class PPTCController:
             alpha_i = -a * abar / (self.g_lower[i] * np.sqrt(a * a + eps2))  # eq:alpha1 / eq:alphai / eq:u
             # eq:theta1 / eq:thetai / eq:thetan: ϑ̂̇_i = ι κ_i z_i φ_i - 2ι σ2 ϑ̂_i
             d_theta[:, i] = self.iota_theta[i] * (kz * varphi_i - 2.0 * sigma2 * theta_hat[:, i])
+            a_theta[:, i] = 2.0 * self.iota_theta[i] * sigma2
             if i < n - 1:
                 if initialise:
                     alpha_c[:, i] = alpha_i  # α^c_i(0) = α_i(0)
                 w = alpha_c[:, i] - alpha_i  # eq:w, ω_i = α^c_i - α_i
                 g2 = gamma_hat[:, i] ** 2
                 # eq:filter1 / eq:filteri: α̇^c = -ς_ω σ1 ω - κ ω - γ̂² ω / sqrt(γ̂² ω² + ε²)
-                d_alpha_c[:, i] = -(self.varsigma_omega[i] * sigma1 + kappa) * w - g2 * w / np.sqrt(g2 * w * w + eps2)
+                k_filter = self.varsigma_omega[i] * sigma1 + kappa
+                d_alpha_c[:, i] = -k_filter * w - g2 * w / np.sqrt(g2 * w * w + eps2)
+                a_alpha_c[:, i] = k_filter  # linear part in α^c (α_i held)
                 # eq:gamma1 / eq:gammai: γ̂̇ = ι |ω| - 2ι σ2 γ̂
                 d_gamma[:, i] = self.iota_gamma[i] * (np.abs(w) - 2.0 * sigma2 * gamma_hat[:, i])
+                a_gamma[:, i] = 2.0 * self.iota_gamma[i] * sigma2
                 omega[:, i] = w
                 alpha[:, i] = alpha_i
             else:
@@ -414,7 +438,8 @@ class PPTCController:
         ds = chain.dynamic_signal
         if ds is not None:
             d_r[:, 0] = -ds.c_bar * r + ds.upsilon_bar(x[:, 0]) + ds.d  # Lemma 1: ṙ = -c̄ r + Ῡ(x1) + d
+            a_r[:, 0] = ds.c_bar
         return ControllerSignals(
             u=u, derivative=deriv, e=e, rho=rho_p, z=z, omega=omega, alpha=alpha, varphi=varphi,
-            lam=lam, sigma1=sigma1, sigma2=sigma2, epsilon=eps,
+            lam=lam, sigma1=sigma1, sigma2=sigma2, epsilon=eps, decay=decay,
         )

@@ -195,3 +195,23 @@ def test_update_law_signs():
         _, dth, dga, _ = c.layout.unpack(sig.derivative)
         assert np.all(dth >= -2 * c.iota_theta * sig.sigma2 * th - 1e-12)
         assert np.all(dga >= -2 * c.iota_gamma[:2] * sig.sigma2 * ga - 1e-12)
+
+
+def test_decay_is_the_linear_part_and_advance_is_exponential_euler():
+    c = PPTCController(chain_of(3, dynamic_signal=DynamicSignal(c_bar=2.0, upsilon_bar=lambda x1: x1**2, d=0.1)),
+                       design(), ConstantReference((0.0,)))
+    x = np.array([[0.3, -0.2, 0.1]])
+    s = c.initial_state(0.0, x) + 0.05
+    sig = c.evaluate(0.3, s, x)
+    # d/ds of the derivative along the diagonal equals −decay for the leakage and r blocks
+    assert np.all(sig.decay >= 0)
+    _, a_th, a_ga, a_r = c.layout.unpack(sig.decay)
+    assert np.allclose(a_th, 2 * c.iota_theta * sig.sigma2) and np.allclose(a_r, 2.0)
+    assert np.allclose(a_ga, 2 * c.iota_gamma[:2] * sig.sigma2)
+    # a small step of advance equals an Euler step to first order
+    dt = 1e-7
+    s1, _ = c.advance(0.3, s, x, dt)
+    assert np.allclose((s1 - s) / dt, sig.derivative, rtol=1e-5, atol=1e-8)
+    # a huge step stays bounded (no explicit-Euler blow-up of the stiff filters)
+    s_big, _ = c.advance(0.3, s, x, 1e3)
+    assert np.all(np.isfinite(s_big))
