@@ -1,0 +1,556 @@
+"""Satellite parameters: hub, hinged rigid panels, actuators, sensors, disturbance; TOML loading.
+
+Frames and conventions
+----------------------
+* B is the hub body frame. Its origin is the hub's centre of mass (not the system's: the system
+  centre of mass moves when panels deflect). Every ``*_B`` vector is in B components, in metres.
+* A panel's frame S has axes ``s1`` (unit direction from the hinge point to the panel's centre of
+  mass at zero hinge angle), ``s2`` (the hinge axis) and ``s3 = s1 × s2``; its origin is the hinge
+  point. The panel's centre of mass is at ``d s1`` from the hinge. A positive hinge angle ``theta``
+  is a right-handed rotation of the panel about ``s2``, so the centre of mass moves towards ``-s3``.
+* Inertia matrices are about the body's own centre of mass: ``J_B`` (hub, B axes) and ``I_S``
+  (panel, S axes). Three numbers mean principal moments on the diagonal.
+
+All numbers are SI: kg, m, kg m², N m/rad, N m s/rad, rad, rad/s, N m, s.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sat_model import _validate as v
+
+__all__ = [
+    "Disturbance",
+    "Gyro",
+    "Hub",
+    "IdealTorque",
+    "Panel",
+    "ReactionWheel",
+    "ReactionWheels",
+    "SatelliteParams",
+    "Sensors",
+    "StarTracker",
+    "load_satellite_params",
+]
+
+Vec3 = tuple[float, float, float]
+Mat3 = tuple[Vec3, Vec3, Vec3]
+
+
+def _set(obj: Any, name: str, value: Any) -> None:
+    object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True)
+class Hub:
+    """The rigid hub.
+
+    Parameters
+    ----------
+    mass : float
+        Hub mass, kg (panels and wheels excluded).
+    inertia_B : 3 numbers or 3×3
+        ``J_hub_B``: hub inertia about the hub centre of mass in B axes, kg m².
+    """
+
+    mass: float
+    inertia_B: Mat3
+
+    def __post_init__(self) -> None:
+        _set(self, "mass", v.positive("hub.mass", self.mass))
+        _set(self, "inertia_B", v.inertia("hub.inertia_B", self.inertia_B))
+
+
+@dataclass(frozen=True)
+class Panel:
+    """A rigid panel on a 1-DOF torsional hinge (spring ``stiffness``, damper ``damping``).
+
+    Parameters
+    ----------
+    name : str
+        Element name (used in the MJCF: ``sat0/<name>``).
+    hinge_point_B : 3 floats
+        Hinge location relative to the hub centre of mass, B frame, m.
+    hinge_axis_B : 3 floats
+        Unit hinge axis ``s2`` in B.
+    cm_direction_B : 3 floats
+        Unit direction ``s1`` from the hinge to the panel centre of mass at zero angle, in B;
+        perpendicular to the hinge axis.
+    cm_distance : float
+        ``d``, distance from the hinge to the panel centre of mass, m (> 0).
+    mass : float
+        Panel mass, kg.
+    inertia_S : 3 numbers or 3×3
+        Inertia about the panel centre of mass in (s1, s2, s3) axes, kg m².
+    stiffness, damping : float
+        Torsional spring ``k`` (N m/rad) and damper ``c`` (N m s/rad) of the hinge, >= 0.
+    initial_angle, initial_rate : float
+        Hinge angle (rad) and rate (rad/s) applied by ``Satellite.reset``.
+    """
+
+    name: str
+    hinge_point_B: Vec3
+    hinge_axis_B: Vec3
+    cm_direction_B: Vec3
+    cm_distance: float
+    mass: float
+    inertia_S: Mat3
+    stiffness: float
+    damping: float
+    initial_angle: float = 0.0
+    initial_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        p = f"panel {self.name!r}: "
+        _set(self, "name", v.name_str("panel name", self.name))
+        _set(self, "hinge_point_B", v.vector(p + "hinge_point_B", self.hinge_point_B))
+        axis = v.unit_vector(p + "hinge_axis_B", self.hinge_axis_B)
+        s1 = v.unit_vector(p + "cm_direction_B", self.cm_direction_B)
+        cos = float(np.dot(axis, s1))
+        if abs(cos) > 1.0 - 1e-9:
+            raise ValueError(
+                f"{p}hinge_axis_B {self.hinge_axis_B!r} is parallel to cm_direction_B "
+                f"{self.cm_direction_B!r}; "
+                "the hinge axis must be perpendicular to the hinge-to-centre-of-mass direction"
+            )
+        if abs(cos) > v.ORTHO_TOL:
+            raise ValueError(
+                f"{p}cm_direction_B {self.cm_direction_B!r} must be perpendicular to hinge_axis_B "
+                f"{self.hinge_axis_B!r} (|cos| <= {v.ORTHO_TOL:g}), got cos = {cos!r}"
+            )
+        # Remove the tolerated non-orthogonality so that (s1, s2, s3) is exactly orthonormal.
+        s1a = np.asarray(s1) - cos * np.asarray(axis)
+        s1a /= np.linalg.norm(s1a)
+        _set(self, "hinge_axis_B", axis)
+        _set(self, "cm_direction_B", (float(s1a[0]), float(s1a[1]), float(s1a[2])))
+        _set(self, "cm_distance", v.positive(p + "cm_distance", self.cm_distance))
+        _set(self, "mass", v.positive(p + "mass", self.mass))
+        _set(self, "inertia_S", v.inertia(p + "inertia_S", self.inertia_S))
+        _set(self, "stiffness", v.nonnegative(p + "stiffness", self.stiffness))
+        _set(self, "damping", v.nonnegative(p + "damping", self.damping))
+        _set(self, "initial_angle", v.real(p + "initial_angle", self.initial_angle))
+        _set(self, "initial_rate", v.real(p + "initial_rate", self.initial_rate))
+
+    @property
+    def dcm_BS(self) -> np.ndarray:
+        """``[BS]`` at zero hinge angle: columns ``s1, s2, s3`` in B (maps S components to B)."""
+        s1 = np.array(self.cm_direction_B)
+        s2 = np.array(self.hinge_axis_B)
+        return np.column_stack([s1, s2, np.cross(s1, s2)])
+
+    @property
+    def hinge_inertia(self) -> float:
+        """Inertia about the hinge axis, ``I_s2 + m d²`` (kg m²): the clamped-panel mode inertia."""
+        return self.inertia_S[1][1] + self.mass * self.cm_distance**2
+
+
+@dataclass(frozen=True)
+class IdealTorque:
+    """Ideal body-frame torque actuator; commands saturate at ``±torque_limit`` per body axis (N m)."""
+
+    torque_limit: Vec3
+
+    def __post_init__(self) -> None:
+        lim = v.vector("actuator.torque_limit", self.torque_limit)
+        for i, x in enumerate(lim):
+            v.positive(f"actuator.torque_limit[{i}]", x)
+        _set(self, "torque_limit", lim)
+
+
+@dataclass(frozen=True)
+class ReactionWheel:
+    """One reaction wheel: a symmetric rotor spinning about ``spin_axis_B`` relative to the hub.
+
+    Parameters
+    ----------
+    name : str
+        Element name.
+    spin_axis_B : 3 floats
+        Unit spin axis in B. A positive motor torque accelerates the wheel positively about it
+        and pushes the hub the other way.
+    position_B : 3 floats
+        Wheel centre of mass relative to the hub centre of mass, B frame, m.
+    mass : float
+        Wheel mass, kg.
+    spin_inertia, transverse_inertia : float
+        Moments about the spin axis and about any perpendicular axis through the wheel centre, kg m².
+    torque_limit : float
+        Motor torque limit, N m (commands saturate).
+    speed_limit : float
+        Wheel speed limit relative to the hub, rad/s; at the limit, torque that would speed the
+        wheel up further is not applied.
+    initial_speed : float
+        Wheel speed relative to the hub applied by ``Satellite.reset``, rad/s.
+    """
+
+    name: str
+    spin_axis_B: Vec3
+    position_B: Vec3
+    mass: float
+    spin_inertia: float
+    transverse_inertia: float
+    torque_limit: float
+    speed_limit: float
+    initial_speed: float = 0.0
+
+    def __post_init__(self) -> None:
+        p = f"wheel {self.name!r}: "
+        _set(self, "name", v.name_str("wheel name", self.name))
+        _set(self, "spin_axis_B", v.unit_vector(p + "spin_axis_B", self.spin_axis_B))
+        _set(self, "position_B", v.vector(p + "position_B", self.position_B))
+        _set(self, "mass", v.positive(p + "mass", self.mass))
+        js = v.positive(p + "spin_inertia", self.spin_inertia)
+        jt = v.positive(p + "transverse_inertia", self.transverse_inertia)
+        v.inertia(p + "(transverse_inertia, transverse_inertia, spin_inertia)", (jt, jt, js))
+        _set(self, "spin_inertia", js)
+        _set(self, "transverse_inertia", jt)
+        _set(self, "torque_limit", v.positive(p + "torque_limit", self.torque_limit))
+        _set(self, "speed_limit", v.positive(p + "speed_limit", self.speed_limit))
+        _set(self, "initial_speed", v.real(p + "initial_speed", self.initial_speed))
+        if abs(self.initial_speed) > self.speed_limit:
+            raise ValueError(
+                f"{p}initial_speed {self.initial_speed!r} exceeds speed_limit {self.speed_limit!r}"
+            )
+
+
+@dataclass(frozen=True)
+class ReactionWheels:
+    """A set of reaction wheels. Build the usual layouts with :meth:`orthogonal` / :meth:`pyramid`."""
+
+    wheels: tuple[ReactionWheel, ...]
+
+    def __post_init__(self) -> None:
+        wheels = tuple(self.wheels)
+        if not wheels:
+            raise ValueError("actuator.wheels must hold at least one wheel, got ()")
+        for w in wheels:
+            if not isinstance(w, ReactionWheel):
+                raise TypeError(f"actuator.wheels entries must be ReactionWheel, got {w!r}")
+        names = [w.name for w in wheels]
+        if len(set(names)) != len(names):
+            raise ValueError(f"actuator.wheels names must be unique, got {names!r}")
+        _set(self, "wheels", wheels)
+
+    @property
+    def axes_B(self) -> np.ndarray:
+        """``G``: spin axes as columns, shape (3, n_wheels)."""
+        return np.array([w.spin_axis_B for w in self.wheels]).T
+
+    @classmethod
+    def orthogonal(
+        cls,
+        *,
+        mass: float,
+        spin_inertia: float,
+        transverse_inertia: float,
+        torque_limit: float,
+        speed_limit: float,
+        offset: float = 0.0,
+        initial_speed: tuple[float, ...] = (0.0, 0.0, 0.0),
+    ) -> ReactionWheels:
+        """Three wheels along +x, +y, +z of B, each centred ``offset`` m along its own axis."""
+        common = dict(mass=mass, spin_inertia=spin_inertia, transverse_inertia=transverse_inertia,
+                      torque_limit=torque_limit, speed_limit=speed_limit)  # fmt: skip
+        return cls._layout(np.eye(3), common, offset, initial_speed)
+
+    @classmethod
+    def pyramid(
+        cls,
+        *,
+        half_angle: float,
+        mass: float,
+        spin_inertia: float,
+        transverse_inertia: float,
+        torque_limit: float,
+        speed_limit: float,
+        offset: float = 0.0,
+        initial_speed: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0),
+    ) -> ReactionWheels:
+        """Four wheels in a pyramid about +z of B.
+
+        Wheel ``i`` (i = 0..3) has spin axis ``(sin β cos φ_i, sin β sin φ_i, cos β)`` with
+        ``β = half_angle`` (rad, in (0, π/2)) and azimuth ``φ_i = i · 90°``. ``β = acos(1/√3)``
+        gives the same torque capability on the three body axes.
+        """
+        beta = v.real("actuator.pyramid_half_angle", half_angle)
+        if not 0.0 < beta < 0.5 * math.pi:
+            raise ValueError(f"actuator.pyramid_half_angle must be in (0, pi/2) rad, got {half_angle!r}")
+        phi = 0.5 * math.pi * np.arange(4)
+        axes = np.column_stack(
+            [math.sin(beta) * np.cos(phi), math.sin(beta) * np.sin(phi), np.full(4, math.cos(beta))]
+        )
+        common = dict(mass=mass, spin_inertia=spin_inertia, transverse_inertia=transverse_inertia,
+                      torque_limit=torque_limit, speed_limit=speed_limit)  # fmt: skip
+        return cls._layout(axes, common, offset, initial_speed)
+
+    @classmethod
+    def _layout(
+        cls, axes: np.ndarray, common: dict[str, float], offset: float, initial_speed: tuple[float, ...]
+    ) -> ReactionWheels:
+        """Identical wheels with spin axes = rows of ``axes``, named ``wheel0``, ``wheel1``, ..."""
+        n = axes.shape[0]
+        speeds = v.vector("actuator.initial_speed", initial_speed, n)
+        off = v.real("actuator.offset", offset)
+        return cls(
+            tuple(
+                ReactionWheel(
+                    name=f"wheel{i}",
+                    spin_axis_B=tuple(axes[i]),
+                    position_B=tuple(off * axes[i]),
+                    initial_speed=speeds[i],
+                    **common,
+                )
+                for i in range(n)
+            )
+        )
+
+
+@dataclass(frozen=True)
+class StarTracker:
+    """Attitude sensor: measured ``q_BN`` is the true one rotated by a white-noise rotation vector
+    of ``noise_std`` rad (1σ, per body axis)."""
+
+    noise_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        _set(self, "noise_std", v.nonnegative("sensors.star_tracker.noise_std", self.noise_std))
+
+
+@dataclass(frozen=True)
+class Gyro:
+    """Rate sensor: ``omega_meas_B = omega_BN_B + bias_B + white noise`` of ``noise_std`` rad/s (1σ)."""
+
+    noise_std: float = 0.0
+    bias_B: Vec3 = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        _set(self, "noise_std", v.nonnegative("sensors.gyro.noise_std", self.noise_std))
+        _set(self, "bias_B", v.vector("sensors.gyro.bias_B", self.bias_B))
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Star tracker and gyro; ``seed`` seeds the noise (satellite ``i`` of a batch uses stream ``i``)."""
+
+    star_tracker: StarTracker = field(default_factory=StarTracker)
+    gyro: Gyro = field(default_factory=Gyro)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.star_tracker, StarTracker):
+            raise TypeError(f"sensors.star_tracker must be a StarTracker, got {self.star_tracker!r}")
+        if not isinstance(self.gyro, Gyro):
+            raise TypeError(f"sensors.gyro must be a Gyro, got {self.gyro!r}")
+        seed = v.integer("sensors.seed", self.seed)
+        if seed < 0:
+            raise ValueError(f"sensors.seed must be >= 0, got {self.seed!r}")
+        _set(self, "seed", seed)
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Body-frame disturbance torque ``constant_B + amplitude_B ⊙ sin(frequency t + phase)`` (N m).
+
+    ``frequency`` is in rad/s and ``phase`` in rad, per body axis. The simulator holds the torque
+    constant over each physics step at its value at the step's midpoint.
+    """
+
+    constant_B: Vec3 = (0.0, 0.0, 0.0)
+    amplitude_B: Vec3 = (0.0, 0.0, 0.0)
+    frequency: float = 0.0
+    phase: Vec3 = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        _set(self, "constant_B", v.vector("disturbance.constant_B", self.constant_B))
+        _set(self, "amplitude_B", v.vector("disturbance.amplitude_B", self.amplitude_B))
+        _set(self, "frequency", v.nonnegative("disturbance.frequency", self.frequency))
+        _set(self, "phase", v.vector("disturbance.phase", self.phase))
+
+    @property
+    def is_constant(self) -> bool:
+        return not any(self.amplitude_B)
+
+    def torque_B(self, t: float) -> np.ndarray:
+        """Disturbance torque at time ``t`` (s), B frame, N m."""
+        return np.asarray(self.constant_B) + np.asarray(self.amplitude_B) * np.sin(
+            self.frequency * t + np.asarray(self.phase)
+        )
+
+
+Actuator = IdealTorque | ReactionWheels
+
+
+@dataclass(frozen=True)
+class SatelliteParams:
+    """A flexible satellite: hub, hinged panels, actuator, sensors and disturbance.
+
+    Load one from TOML with :meth:`from_toml` (see ``scenarios/configs/default_spacecraft.toml``).
+    """
+
+    hub: Hub
+    actuator: IdealTorque | ReactionWheels
+    panels: tuple[Panel, ...] = ()
+    sensors: Sensors = field(default_factory=Sensors)
+    disturbance: Disturbance = field(default_factory=Disturbance)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.hub, Hub):
+            raise TypeError(f"hub must be a Hub, got {self.hub!r}")
+        if not isinstance(self.actuator, IdealTorque | ReactionWheels):
+            raise TypeError(f"actuator must be IdealTorque or ReactionWheels, got {self.actuator!r}")
+        panels = tuple(self.panels)
+        for p in panels:
+            if not isinstance(p, Panel):
+                raise TypeError(f"panels entries must be Panel, got {p!r}")
+        names = [p.name for p in panels] + [w.name for w in self.wheels]
+        if len(set(names)) != len(names) or "hub" in names:
+            raise ValueError(f"panel and wheel names must be unique and not 'hub', got {names!r}")
+        _set(self, "panels", panels)
+        if not isinstance(self.sensors, Sensors):
+            raise TypeError(f"sensors must be a Sensors, got {self.sensors!r}")
+        if not isinstance(self.disturbance, Disturbance):
+            raise TypeError(f"disturbance must be a Disturbance, got {self.disturbance!r}")
+
+    @property
+    def wheels(self) -> tuple[ReactionWheel, ...]:
+        return self.actuator.wheels if isinstance(self.actuator, ReactionWheels) else ()
+
+    @property
+    def total_mass(self) -> float:
+        """Hub + panels + wheels, kg."""
+        return self.hub.mass + sum(p.mass for p in self.panels) + sum(w.mass for w in self.wheels)
+
+    @property
+    def layout(self) -> tuple[str, int, int]:
+        """(actuator kind, panel count, wheel count): satellites in one batch must share it."""
+        kind = "reaction_wheels" if self.wheels else "ideal_torque"
+        return (kind, len(self.panels), len(self.wheels))
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> SatelliteParams:
+        """Load and validate a spacecraft TOML file (unknown keys are errors)."""
+        return load_satellite_params(path)
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], source: str = "<mapping>") -> SatelliteParams:
+        """Build from the nested mapping of a parsed spacecraft TOML (same keys as the file)."""
+        return _from_mapping(data, source)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# TOML
+# ----------------------------------------------------------------------------------------------------------
+
+
+def load_satellite_params(path: str | Path) -> SatelliteParams:
+    """Read a spacecraft TOML file; errors name the file, the table and the offending key/value."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"spacecraft file not found: {str(path)!r}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    return _from_mapping(data, str(path))
+
+
+def _table(data: Any, where: str, allowed: set[str], required: set[str]) -> dict[str, Any]:
+    if not isinstance(data, Mapping):
+        raise TypeError(f"{where} must be a table, got {data!r}")
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {unknown!r}; allowed: {sorted(allowed)!r}")
+    missing = sorted(required - set(data))
+    if missing:
+        raise ValueError(f"{where}: missing required key(s) {missing!r}")
+    return dict(data)
+
+
+def _fields(cls: type) -> tuple[set[str], set[str]]:
+    from dataclasses import MISSING, fields
+
+    fs = fields(cls)
+    return {f.name for f in fs}, {f.name for f in fs if f.default is MISSING and f.default_factory is MISSING}
+
+
+def _build(cls: type, data: Any, where: str) -> Any:
+    allowed, required = _fields(cls)
+    table = _table(data, where, allowed, required)
+    try:
+        return cls(**table)
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"{where}: {exc}") from None
+
+
+_WHEEL_COMMON = {"mass", "spin_inertia", "transverse_inertia", "torque_limit", "speed_limit"}
+
+
+def _actuator(data: Any, where: str) -> IdealTorque | ReactionWheels:
+    if not isinstance(data, Mapping) or "type" not in data:
+        raise ValueError(
+            f"{where} must be a table with type = 'ideal_torque' or 'reaction_wheels', got {data!r}"
+        )
+    kind = data["type"]
+    rest = {k: x for k, x in data.items() if k != "type"}
+    if kind == "ideal_torque":
+        return _build(IdealTorque, rest, where)
+    if kind != "reaction_wheels":
+        raise ValueError(f"{where}.type must be 'ideal_torque' or 'reaction_wheels', got {kind!r}")
+    layout = rest.pop("layout", None)
+    if layout == "orthogonal":
+        allowed = _WHEEL_COMMON | {"offset", "initial_speed"}
+        table = _table(rest, where, allowed, _WHEEL_COMMON)
+        maker = ReactionWheels.orthogonal
+    elif layout == "pyramid":
+        allowed = _WHEEL_COMMON | {"offset", "initial_speed", "pyramid_half_angle"}
+        table = _table(rest, where, allowed, _WHEEL_COMMON | {"pyramid_half_angle"})
+        table["half_angle"] = table.pop("pyramid_half_angle")
+        maker = ReactionWheels.pyramid
+    else:
+        raise ValueError(f"{where}.layout must be 'orthogonal' or 'pyramid', got {layout!r}")
+    try:
+        return maker(**table)
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"{where}: {exc}") from None
+
+
+def _from_mapping(data: Mapping[str, Any], source: str) -> SatelliteParams:
+    top = _table(data, source, {"hub", "panels", "actuator", "sensors", "disturbance"}, {"hub", "actuator"})
+    hub = _build(Hub, top["hub"], f"{source} [hub]")
+    raw_panels = top.get("panels", [])
+    if not isinstance(raw_panels, list):
+        raise TypeError(f"{source}: panels must be an array of tables ([[panels]]), got {raw_panels!r}")
+    panels = tuple(_build(Panel, p, f"{source} [[panels]] #{i}") for i, p in enumerate(raw_panels))
+    actuator = _actuator(top["actuator"], f"{source} [actuator]")
+    sensors = Sensors()
+    if "sensors" in top:
+        st = _table(top["sensors"], f"{source} [sensors]", {"star_tracker", "gyro", "seed"}, set())
+        kw: dict[str, Any] = {}
+        if "star_tracker" in st:
+            kw["star_tracker"] = _build(StarTracker, st["star_tracker"], f"{source} [sensors.star_tracker]")
+        if "gyro" in st:
+            kw["gyro"] = _build(Gyro, st["gyro"], f"{source} [sensors.gyro]")
+        if "seed" in st:
+            kw["seed"] = st["seed"]
+        try:
+            sensors = Sensors(**kw)
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"{source} [sensors]: {exc}") from None
+    disturbance = Disturbance()
+    if "disturbance" in top:
+        disturbance = _build(Disturbance, top["disturbance"], f"{source} [disturbance]")
+    try:
+        return SatelliteParams(
+            hub=hub, actuator=actuator, panels=panels, sensors=sensors, disturbance=disturbance
+        )
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"{source}: {exc}") from None

@@ -1,0 +1,348 @@
+"""Open-loop scenario: drive the flexible satellite with a piecewise-constant body-torque schedule.
+
+``pptc run open-loop --out DIR`` runs the default: the default spacecraft (``spacecraft =
+"default"``, i.e. ``scenarios/configs/default_spacecraft.toml``) from rest, 10 N m about body z for
+5 s and then no torque, 30 s in total, RK4 at 1 ms, sampled every 10 ms. The run is what users
+compare with an independent flexible-spacecraft simulator.
+
+Schedule semantics: row ``(t_end, tau_x, tau_y, tau_z)`` holds its torque (B frame, N m) from the
+previous row's ``t_end`` (0 for the first row) until its own ``t_end`` (s); after the last row the
+torque is zero. Switch times must lie on the physics time grid.
+
+Saved series (sampled every ``output.dt``): ``t``, ``sigma_BN`` (short-set MRP), ``q_BN`` (scalar
+first), ``omega_BN_B``, ``panel_angle``, ``panel_rate``, ``wheel_speed`` (empty columns without
+wheels), ``H_N`` (about the system centre of mass, N frame), ``energy`` (kinetic + hinge springs) and
+``torque_B`` (the actuator torque applied from that sample on, after saturation).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Literal, get_args
+
+import numpy as np
+
+from sat_model import PhysicsOptions, Satellite, SatelliteParams, SimulationDiverged, load_satellite_params
+from sat_model.attitude import principal_angle
+from scenarios.registry import RunContext, RunOutput, Scenario
+
+__all__ = [
+    "SCENARIO",
+    "InitialSection",
+    "OpenLoopConfig",
+    "OpenLoopSection",
+    "OutputSection",
+    "PhysicsSection",
+    "resolve_spacecraft",
+    "run",
+]
+
+Integrator = Literal["RK4", "implicitfast", "Euler", "implicit"]
+
+# Integer multiples are checked to this relative tolerance (decimal inputs are not exact in binary).
+_MULTIPLE_TOL = 1e-9
+
+
+def _finite(key: str, value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"{key} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{key} must be finite, got {value!r}")
+    return float(value)
+
+
+def _positive(key: str, value: float) -> float:
+    v = _finite(key, value)
+    if v <= 0.0:
+        raise ValueError(f"{key} must be > 0, got {value!r}")
+    return v
+
+
+def _vec3(key: str, value: tuple[float, ...]) -> tuple[float, ...]:
+    if not isinstance(value, tuple | list) or len(value) != 3:
+        raise ValueError(f"{key} must be 3 numbers, got {value!r}")
+    return tuple(_finite(f"{key}[{i}]", x) for i, x in enumerate(value))
+
+
+def _steps(key: str, value: float, unit_key: str, unit: float) -> int:
+    """``value / unit`` as an integer, or an error naming both keys."""
+    ratio = value / unit
+    k = round(ratio)
+    if k < 1 or abs(ratio - k) > _MULTIPLE_TOL * max(1.0, ratio):
+        raise ValueError(
+            f"{key} = {value!r} must be a whole multiple of {unit_key} = {unit!r} (ratio {ratio!r})"
+        )
+    return k
+
+
+@dataclass(frozen=True)
+class PhysicsSection:
+    """``[physics]``: MuJoCo integrator and time step (s)."""
+
+    integrator: Integrator = "RK4"
+    timestep: float = 0.001
+
+    def __post_init__(self) -> None:
+        if self.integrator not in get_args(Integrator):
+            raise ValueError(
+                f"physics.integrator must be one of {get_args(Integrator)}, got {self.integrator!r}"
+            )
+        object.__setattr__(self, "timestep", _positive("physics.timestep", self.timestep))
+
+
+@dataclass(frozen=True)
+class InitialSection:
+    """``[initial]``: hub attitude MRP ``sigma_BN`` and rate ``omega_BN_B`` (rad/s) at t = 0.
+
+    Panel angles and rates start at the spacecraft file's ``initial_angle`` / ``initial_rate``.
+    """
+
+    sigma_BN: tuple[float, ...] = (0.0, 0.0, 0.0)
+    omega_BN_B: tuple[float, ...] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        sigma = _vec3("initial.sigma_BN", self.sigma_BN)
+        if sum(x * x for x in sigma) > 1.0 + 1e-12:
+            raise ValueError(
+                f"initial.sigma_BN must be a short-set MRP (|sigma| <= 1), got {self.sigma_BN!r}"
+            )
+        object.__setattr__(self, "sigma_BN", sigma)
+        object.__setattr__(self, "omega_BN_B", _vec3("initial.omega_BN_B", self.omega_BN_B))
+
+
+@dataclass(frozen=True)
+class OpenLoopSection:
+    """``[open_loop]``: ``torque_schedule`` rows ``(t_end [s], tau_x, tau_y, tau_z [N m, B frame])``."""
+
+    torque_schedule: tuple[tuple[float, ...], ...] = ((5.0, 0.0, 0.0, 10.0),)
+
+    def __post_init__(self) -> None:
+        rows = []
+        prev = 0.0
+        for i, row in enumerate(self.torque_schedule):
+            key = f"open_loop.torque_schedule[{i}]"
+            if not isinstance(row, tuple | list) or len(row) != 4:
+                raise ValueError(f"{key} must be (t_end, tau_x, tau_y, tau_z), got {row!r}")
+            vals = tuple(_finite(f"{key}[{j}]", x) for j, x in enumerate(row))
+            if vals[0] <= prev:
+                raise ValueError(
+                    f"{key}: t_end must be > {prev!r} (increasing, after t = 0), got {vals[0]!r}"
+                )
+            prev = vals[0]
+            rows.append(vals)
+        object.__setattr__(self, "torque_schedule", tuple(rows))
+
+    def torque_at(self, t: float) -> tuple[float, float, float]:
+        """Scheduled torque at time ``t`` (s)."""
+        for t_end, *tau in self.torque_schedule:
+            if t < t_end:
+                return (tau[0], tau[1], tau[2])
+        return (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class OutputSection:
+    """``[output]``: sampling interval of the saved time series (s), a multiple of the time step."""
+
+    dt: float = 0.01
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "dt", _positive("output.dt", self.dt))
+
+
+@dataclass(frozen=True)
+class OpenLoopConfig:
+    """Open-loop run of the flexible satellite.
+
+    ``spacecraft`` is the path of a spacecraft TOML file (relative to the working directory), or
+    ``"default"`` for the packaged ``scenarios/configs/default_spacecraft.toml``. A path keeps the
+    spacecraft (panels, wheels: variable-length tables) in its own file, shared by all scenarios.
+    """
+
+    t_final: float = 30.0
+    spacecraft: str = "default"
+    physics: PhysicsSection = field(default_factory=PhysicsSection)
+    initial: InitialSection = field(default_factory=InitialSection)
+    open_loop: OpenLoopSection = field(default_factory=OpenLoopSection)
+    output: OutputSection = field(default_factory=OutputSection)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t_final", _positive("t_final", self.t_final))
+        if not isinstance(self.spacecraft, str) or not self.spacecraft:
+            raise ValueError(
+                f"spacecraft must be 'default' or the path of a spacecraft TOML, got {self.spacecraft!r}"
+            )
+        path = resolve_spacecraft(self.spacecraft)
+        if not path.is_file():
+            raise ValueError(
+                f"spacecraft: no such file {str(path)!r} (from spacecraft = {self.spacecraft!r})"
+            )
+        for name, cls in (
+            ("physics", PhysicsSection),
+            ("initial", InitialSection),
+            ("open_loop", OpenLoopSection),
+            ("output", OutputSection),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
+        _steps("output.dt", self.output.dt, "physics.timestep", self.physics.timestep)
+        _steps("t_final", self.t_final, "output.dt", self.output.dt)
+        for i, row in enumerate(self.open_loop.torque_schedule):
+            _steps(
+                f"open_loop.torque_schedule[{i}][0] (t_end)",
+                row[0],
+                "physics.timestep",
+                self.physics.timestep,
+            )
+
+    def spacecraft_params(self) -> SatelliteParams:
+        """Load and validate the spacecraft file."""
+        return load_satellite_params(resolve_spacecraft(self.spacecraft))
+
+
+def resolve_spacecraft(value: str) -> Path:
+    """``"default"`` → the packaged default spacecraft file; anything else is a path."""
+    if value == "default":
+        return Path(str(resources.files("scenarios") / "configs" / "default_spacecraft.toml"))
+    return Path(value).expanduser()
+
+
+_SAMPLED = ("sigma_BN", "q_BN", "omega_BN_B", "panel_angle", "panel_rate", "wheel_speed", "H_N", "torque_B")
+
+
+def run(config: OpenLoopConfig, context: RunContext) -> RunOutput:
+    """Simulate the schedule and return sampled series and metrics (no files written)."""
+    params = config.spacecraft_params()  # spacecraft errors surface before any simulation
+    sat = Satellite(params, options=PhysicsOptions(config.physics.integrator, config.physics.timestep))
+    sat.reset(sigma_BN=config.initial.sigma_BN, omega_BN_B=config.initial.omega_BN_B)
+    dt = sat.timestep
+    n_steps = _steps("t_final", config.t_final, "physics.timestep", dt)
+    every = _steps("output.dt", config.output.dt, "physics.timestep", dt)
+    schedule = config.open_loop.torque_schedule
+    switch_steps = sorted({round(row[0] / dt) for row in schedule if round(row[0] / dt) < n_steps})
+    limit = np.inf if params.wheels else np.asarray(params.actuator.torque_limit)  # type: ignore[union-attr]
+    saturated = any(np.any(np.abs(row[1:]) > limit) for row in schedule) if not params.wheels else False
+
+    series: dict[str, list] = {k: [] for k in ("t", "energy", *_SAMPLED)}
+
+    def sample(step: int) -> None:
+        series["t"].append(step * dt)  # exact grid; MuJoCo's data.time accumulates rounding
+        series["energy"].append(float(sat.energy))
+        for k in _SAMPLED:
+            series[k].append(np.array(getattr(sat, k), dtype=float))
+
+    context.say(
+        f"open-loop: {len(params.panels)} panels, {len(params.wheels)} wheels, {config.physics.integrator} "
+        f"dt={dt:g} s, t_final={config.t_final:g} s, {len(schedule)} torque rows"
+    )
+    status, message = "completed", "schedule applied to t_final"
+    wall0 = time.perf_counter()
+    k = 0
+    sat.set_torque(config.open_loop.torque_at(0.5 * dt))
+    sample(0)
+    progress_every = max(1, (n_steps // every) // 100)
+    try:
+        while k < n_steps:
+            nxt = min([k - k % every + every] + [s for s in switch_steps if s > k])
+            sat.step(nxt - k)
+            k = nxt
+            # The torque for step k is the schedule at the step's midpoint.
+            sat.set_torque(config.open_loop.torque_at((k + 0.5) * dt))
+            if k % every == 0:
+                sample(k)
+                if not (
+                    np.all(np.isfinite(series["q_BN"][-1])) and np.all(np.isfinite(series["omega_BN_B"][-1]))
+                ):
+                    status, message = "non_finite", f"non-finite state at t = {k * dt!r} s"
+                    break
+                if context.progress is not None and (k // every) % progress_every == 0:
+                    context.progress(k * dt, config.t_final)
+    except SimulationDiverged as exc:
+        status, message = "non_finite", str(exc)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted at t = {k * dt!r} s"
+    wall = time.perf_counter() - wall0
+
+    ts = {k: np.asarray(v, dtype=float) for k, v in series.items()}
+    metrics = _metrics(ts, schedule, k, dt, wall, saturated)
+    table = _table(metrics)  # printed by the command line at the end of the run
+    return RunOutput(status=status, message=message, metrics=metrics, timeseries=ts, table=table)
+
+
+def _drift(values: np.ndarray) -> float:
+    """max |x - x0| / |x0| over a series (vector norm of each row)."""
+    v0 = values[0]
+    return float(np.max(np.linalg.norm(np.atleast_2d(values - v0), axis=-1)) / np.linalg.norm(v0))
+
+
+def _metrics(ts, schedule, steps, dt, wall, saturated) -> dict:
+    t = ts["t"]
+    sigma = ts["sigma_BN"]
+    m: dict = {
+        "t_end": float(t[-1]),
+        "steps": int(steps),
+        "final_sigma_BN": sigma[-1].tolist(),
+        "final_attitude_angle": float(principal_angle(sigma[-1])),
+        "final_omega_BN_B": ts["omega_BN_B"][-1].tolist(),
+        "final_panel_angle": ts["panel_angle"][-1].tolist(),
+        "max_abs_panel_angle": float(np.max(np.abs(ts["panel_angle"]))) if ts["panel_angle"].size else 0.0,
+        "final_H_N": ts["H_N"][-1].tolist(),
+        "final_energy": float(ts["energy"][-1]),
+        "torque_saturated": bool(saturated),
+        "wall_time_s": float(wall),
+    }
+    # Conservation checks over the torque-free tail (after the last schedule row).
+    t_free = schedule[-1][0] if schedule else 0.0
+    tail = t >= t_free - 0.5 * dt
+    if np.count_nonzero(tail) >= 2:
+        H = ts["H_N"][tail]
+        E = ts["energy"][tail]
+        m["torque_free_from"] = float(t[tail][0])
+        if np.linalg.norm(H[0]) > 0.0:
+            m["H_N_drift_rel"] = _drift(H)
+            m["H_N_norm_drift_rel"] = float(
+                np.max(np.abs(np.linalg.norm(H, axis=-1) / np.linalg.norm(H[0]) - 1.0))
+            )
+        if E[0] > 0.0:
+            m["energy_drift_rel"] = float(np.max(np.abs(E / E[0] - 1.0)))
+            m["energy_max_increase_rel"] = float(np.max(np.diff(E)) / E[0]) if len(E) > 1 else 0.0
+    return m
+
+
+def _table(m: dict) -> str:
+    def vec(x):
+        return "[" + ", ".join(f"{v:+.6e}" for v in x) + "]"
+
+    rows = [
+        ("t_end [s]", f"{m['t_end']:.6g}"),
+        ("final sigma_BN", vec(m["final_sigma_BN"])),
+        ("final attitude angle [rad]", f"{m['final_attitude_angle']:.9f}"),
+        ("final omega_BN_B [rad/s]", vec(m["final_omega_BN_B"])),
+        ("final panel angle [rad]", vec(m["final_panel_angle"])),
+        ("max |panel angle| [rad]", f"{m['max_abs_panel_angle']:.6e}"),
+        ("final H_N [N m s]", vec(m["final_H_N"])),
+        ("final energy [J]", f"{m['final_energy']:.9e}"),
+    ]
+    for key, label in (
+        ("H_N_drift_rel", "H_N drift, torque-free (rel.)"),
+        ("energy_drift_rel", "energy change, torque-free (rel.)"),
+        ("energy_max_increase_rel", "max energy increase per sample (rel.)"),
+    ):
+        if key in m:
+            rows.append((label, f"{m[key]:.3e}"))
+    if m["torque_saturated"]:
+        rows.append(("note", "schedule exceeds the torque limit: saturated"))
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"{a.ljust(width)}  {b}" for a, b in rows)
+
+
+SCENARIO = Scenario(
+    name="open-loop",
+    summary="Flexible satellite driven by a piecewise-constant body-torque schedule (plant check)",
+    config_type=OpenLoopConfig,
+    run=run,
+)
