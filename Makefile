@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/pptc run paper-ex1 --out runs/paper-ex1
+	$(BIN)/pptc run slew --out runs/slew
 
 test: $(STAMP)
 	$(BIN)/ruff check .

@@ -26,6 +26,9 @@ SCENARIOS: dict[str, str] = {
     "paper-ex1": "scenarios.paper:EX1",
     "paper-ex2": "scenarios.paper_ex2:EX2",
     "open-loop": "scenarios.open_loop:SCENARIO",
+    "slew": "scenarios.slew:SLEW",
+    "slew3d": "scenarios.slew:SLEW3D",
+    "track": "scenarios.slew:TRACK",
 }
 
 

@@ -1,0 +1,425 @@
+"""Attitude scenarios on the flexible satellite: ``slew`` (60° about +z_B), ``slew3d`` (120° about (1,1,1)/√3).
+
+One loop owner (:func:`run_attitude`): every control period read the sensors, form the attitude
+error, evaluate the controller, command the torque (zero-order hold), advance the physics by
+``control.period / physics.timestep`` MuJoCo steps, and log. The controller and the plant never see
+each other.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from sat_model.attitude import mrp_error, principal_angle
+from sat_model.mjcf import PhysicsOptions
+from sat_model.params import Gyro, IdealTorque, SatelliteParams, StarTracker
+from sat_model.satellite import Satellite, SimulationDiverged
+from scenarios.attitude_control import (
+    GroundScan,
+    MRPFeedback,
+    PPTCAttitude,
+    PPTCAttitudeGains,
+    SmoothEigenaxisSlew,
+    StepReference,
+    locked_inertia_B,
+)
+from scenarios.registry import RunContext, RunOutput, Scenario
+
+CONFIGS = Path(__file__).parent / "configs"
+DEG = math.pi / 180.0
+
+
+# ----------------------------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class PhysicsConfig:
+    integrator: Literal["RK4", "implicitfast", "Euler", "implicit"] = "RK4"
+    timestep: float = 1e-3  # s
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    period: float = 0.01  # s, zero-order hold; a multiple of physics.timestep, 1 ms to 100 ms
+
+
+@dataclass(frozen=True)
+class ReferenceConfig:
+    # smooth: septic eigen-axis profile to the target; step: the target from t = 0;
+    # scan: a two-axis ground-target scan [RN] = M_y(θ(t)) M_z(ψ(t)), ψ = A_z(1 − cos Ω_z t), θ = A_y(1 − cos Ω_y t)
+    profile: Literal["smooth", "step", "scan"] = "smooth"
+    angle_deg: float = 60.0  # slews
+    axis: tuple[float, ...] = (0.0, 0.0, 1.0)  # slews: rotation axis in N (= B at t = 0)
+    duration: float = 25.0  # s, smooth profile only; must end before controller.T
+    scan_amplitude_deg: tuple[float, ...] = (3.0, 5.0)  # (A_y, A_z), scan only
+    scan_frequency: tuple[float, ...] = (0.15, 0.1)  # (Ω_y, Ω_z) rad/s: peak rates ≈ 0.45°/s and 0.5°/s
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Controller choice and gains. Funnel values are per axis, in degrees of x₁ = 4σ_BR ≈ angle."""
+
+    kind: Literal["pptc", "mrp-feedback"] = "pptc"
+    K: float = 150.0  # N m, MRP feedback (uses the 40 N m budget on the 60° step)
+    P: float = 400.0  # N m s, MRP feedback
+    T: float = 30.0  # s, prescribed time
+    rho_0_deg: float = 1.0
+    rho_T_deg: float = 0.005
+    upsilon_rho: float = 1.0
+    sigma_bar: float = 4.0
+    upsilon_sigma: float = 1.0
+    varsigma_z: tuple[float, ...] = (0.6, 3.0)
+    varsigma_omega: float = 1.0
+    iota_theta: tuple[float, ...] = (0.05, 0.05)
+    iota_gamma: float = 0.1
+    epsilon_rate: float = 0.3
+    epsilon_floor: float = 1e-3  # 0: the paper's pure exponential (chatters once ε is tiny)
+    g2_lower: float = 0.75  # lower bound of g₂ = (B J⁻¹ J0 B⁻¹)_ii; covers inertia_scale ≥ 0.75
+    state_unit_deg: float = 0.005  # the chains see x̃ = x / unit (s = 1/unit): ρ̃_T = 1 keeps the Young terms O(1)
+    r_decay: float = 0.5  # c̄ of the dynamic signal ṙ = −c̄ r + r_gain·x₁² + r_offset (panels as ξ)
+    r_gain: float = 1.0
+    r_offset: float = 1e-3
+    psi_r_weight: float = 1.0  # ψ̂₂₂(r) = psi_r_weight·r
+
+
+@dataclass(frozen=True)
+class UncertaintyConfig:
+    inertia_scale: tuple[float, ...] = (1.0, 1.0, 1.0)  # J0 = J_locked · diag(inertia_scale)
+    panel_stiffness_scale: float = 1.0  # true panel stiffness = nominal × this (the controller ignores panels)
+
+
+@dataclass(frozen=True)
+class ActuatorConfig:
+    torque_limit: float = 40.0  # N m per body axis
+
+
+@dataclass(frozen=True)
+class DisturbanceConfig:
+    constant_B: tuple[float, ...] = (0.0, 0.0, 0.0)  # N m
+    amplitude_B: tuple[float, ...] = (0.0, 0.0, 0.0)  # N m
+    frequency: float = 0.0  # rad/s
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    star_tracker_noise: float = 0.0  # rad, 1σ per axis
+    gyro_noise: float = 0.0  # rad/s, 1σ
+    gyro_bias_B: tuple[float, ...] = (0.0, 0.0, 0.0)  # rad/s
+
+
+@dataclass(frozen=True)
+class SlewConfig:
+    """A rest-to-rest slew of the default flexible spacecraft (SI units, angles in degrees where named _deg)."""
+
+    t_final: float = 60.0  # s
+    spacecraft: str = "default_spacecraft.toml"  # file in scenarios/configs/, or a path
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    precision_deg: float = 0.01  # target: pointing error for all t ≥ T
+    margin_target: float = 0.1  # target: funnel_margin_min
+
+    def __post_init__(self):
+        if not self.t_final > 0:
+            raise ValueError(f"t_final must be > 0, got {self.t_final}")
+        if not self.physics.timestep > 0:
+            raise ValueError(f"physics.timestep must be > 0, got {self.physics.timestep}")
+        p, h = self.control.period, self.physics.timestep
+        if not 1e-3 - 1e-12 <= p <= 0.1 + 1e-12:
+            raise ValueError(f"control.period must be in [0.001, 0.1] s, got {p}")
+        if abs(p / h - round(p / h)) > 1e-9 or round(p / h) < 1:
+            raise ValueError(f"control.period must be a whole multiple of physics.timestep={h}, got {p}")
+        if len(self.reference.scan_amplitude_deg) != 2 or len(self.reference.scan_frequency) != 2:
+            raise ValueError("reference.scan_amplitude_deg and reference.scan_frequency must have 2 entries (y, z)")
+        if len(self.reference.axis) != 3 or not np.linalg.norm(self.reference.axis) > 0:
+            raise ValueError(f"reference.axis must be a non-zero 3-vector, got {self.reference.axis}")
+        for name in ("inertia_scale",):
+            v = getattr(self.uncertainty, name)
+            if len(v) != 3 or not all(x > 0 for x in v):
+                raise ValueError(f"uncertainty.{name} must be 3 positive factors, got {v}")
+        if not self.uncertainty.panel_stiffness_scale > 0:
+            raise ValueError(
+                f"uncertainty.panel_stiffness_scale must be > 0, got {self.uncertainty.panel_stiffness_scale}")
+        if not self.actuator.torque_limit > 0:
+            raise ValueError(f"actuator.torque_limit must be > 0, got {self.actuator.torque_limit}")
+        c = self.controller
+        if not self.t_final > c.T:
+            raise ValueError(f"t_final must be > controller.T = {c.T}, got {self.t_final}")
+        if self.reference.profile == "smooth" and not 0 < self.reference.duration <= c.T:
+            raise ValueError(f"reference.duration must be in (0, controller.T = {c.T}], got {self.reference.duration}")
+        if len(c.varsigma_z) != 2 or len(c.iota_theta) != 2:
+            raise ValueError("controller.varsigma_z and controller.iota_theta must have 2 entries (x1 and x2 steps)")
+        for name in ("constant_B", "amplitude_B"):
+            if len(getattr(self.disturbance, name)) != 3:
+                raise ValueError(f"disturbance.{name} must have 3 entries")
+        if len(self.sensors.gyro_bias_B) != 3:
+            raise ValueError("sensors.gyro_bias_B must have 3 entries")
+
+
+# ----------------------------------------------------------------------------------------- building
+def spacecraft_params(cfg: SlewConfig, seed: int) -> SatelliteParams:
+    path = Path(cfg.spacecraft)
+    if not path.is_absolute() and not path.exists():
+        path = CONFIGS / cfg.spacecraft
+    p = SatelliteParams.from_toml(path)
+    k = cfg.uncertainty.panel_stiffness_scale
+    panels = tuple(dataclasses.replace(pan, stiffness=pan.stiffness * k) for pan in p.panels)
+    actuator = p.actuator
+    if isinstance(actuator, IdealTorque):
+        actuator = IdealTorque(torque_limit=(cfg.actuator.torque_limit,) * 3)
+    sensors = dataclasses.replace(
+        p.sensors,
+        star_tracker=StarTracker(noise_std=cfg.sensors.star_tracker_noise),
+        gyro=Gyro(noise_std=cfg.sensors.gyro_noise, bias_B=tuple(cfg.sensors.gyro_bias_B)),
+        seed=seed,
+    )
+    disturbance = dataclasses.replace(p.disturbance, constant_B=tuple(cfg.disturbance.constant_B),
+                                      amplitude_B=tuple(cfg.disturbance.amplitude_B),
+                                      frequency=cfg.disturbance.frequency)
+    return dataclasses.replace(p, panels=panels, actuator=actuator, sensors=sensors, disturbance=disturbance)
+
+
+def pptc_gains(c: ControllerConfig) -> PPTCAttitudeGains:
+    return PPTCAttitudeGains(
+        T=c.T, rho_0=c.rho_0_deg * DEG, rho_T=c.rho_T_deg * DEG, upsilon_rho=c.upsilon_rho, sigma_bar=c.sigma_bar,
+        upsilon_sigma=c.upsilon_sigma, varsigma_z=tuple(c.varsigma_z), varsigma_omega=c.varsigma_omega,
+        iota_theta=tuple(c.iota_theta), iota_gamma=c.iota_gamma, epsilon_rate=c.epsilon_rate,
+        epsilon_floor=c.epsilon_floor, g2_lower=c.g2_lower, state_scale=1.0 / (c.state_unit_deg * DEG),
+        r_decay=c.r_decay,
+        r_gain=c.r_gain, r_offset=c.r_offset, psi_r_weight=c.psi_r_weight,
+    )
+
+
+def build_reference(r: ReferenceConfig):
+    if r.profile == "scan":
+        return GroundScan(amplitude=tuple(a * DEG for a in r.scan_amplitude_deg), frequency=tuple(r.scan_frequency))
+    axis = np.asarray(r.axis, dtype=float)
+    axis = tuple((axis / np.linalg.norm(axis)).tolist())
+    if r.profile == "smooth":
+        return SmoothEigenaxisSlew(axis=axis, angle=r.angle_deg * DEG, duration=r.duration)
+    return StepReference(axis=axis, angle=r.angle_deg * DEG)
+
+
+# ----------------------------------------------------------------------------------------- the loop
+def run_attitude(cfg: SlewConfig, ctx: RunContext) -> RunOutput:
+    """Run one attitude maneuver; returns metrics and time series (SI units)."""
+    params = spacecraft_params(cfg, ctx.seed)
+    sat = Satellite(params, options=PhysicsOptions(integrator=cfg.physics.integrator, timestep=cfg.physics.timestep))
+    J_locked = locked_inertia_B(params)
+    J0 = J_locked @ np.diag(cfg.uncertainty.inertia_scale)
+    ref_fn = build_reference(cfg.reference)
+    # pointing error: to the final target of a slew; to the moving reference when tracking
+    target = None
+    if cfg.reference.profile != "scan":
+        target = StepReference(axis=ref_fn.axis, angle=ref_fn.angle)(0.0).sigma_RN
+    c = cfg.controller
+    gains = pptc_gains(c)
+    # the pptc funnel, also the yardstick of the baselines (their margin is reported against it)
+    pp = PPTCAttitude(gains, J0)
+    funnel = pp.ctrl.design.funnel
+    mrp = MRPFeedback(K=c.K, P=c.P, J0=J0) if c.kind == "mrp-feedback" else None
+
+    sat.reset()
+    dt = cfg.control.period
+    n_sub = round(dt / cfg.physics.timestep)
+    n_steps = round(cfg.t_final / dt)
+    N = n_steps + 1
+    log = {
+        "t": np.full(N, np.nan), "sigma_BN": np.full((N, 3), np.nan), "sigma_RN": np.full((N, 3), np.nan),
+        "omega_BN_B": np.full((N, 3), np.nan), "omega_RN_B": np.full((N, 3), np.nan),
+        "torque_B": np.full((N, 3), np.nan), "torque_cmd_B": np.full((N, 3), np.nan),
+        "e": np.full((N, 3), np.nan), "rho": np.full((N, 3), np.nan), "sigma_BR": np.full((N, 3), np.nan),
+        "panel_angle": np.full((N, sat.n_panels), np.nan), "panel_rate": np.full((N, sat.n_panels), np.nan),
+        "pointing_error_deg": np.full(N, np.nan), "q_BN": np.full((N, 4), np.nan),
+    }
+    if c.kind == "pptc":
+        log.update({"z": np.full((N, 3, 2), np.nan), "omega": np.full((N, 3, 1), np.nan),
+                    "theta_hat": np.full((N, 3, 2), np.nan), "gamma_hat": np.full((N, 3, 1), np.nan),
+                    "r": np.full((N, 3), np.nan), "u": np.full((N, 3), np.nan), "sigma1": np.full(N, np.nan),
+                    "sigma2": np.full(N, np.nan)})
+    status, message = "completed", ""
+    limit = cfg.actuator.torque_limit
+    k_last = -1
+    try:
+        for k in range(N):
+            t = k * dt
+            meas = sat.read_sensors()
+            sigma_meas, omega_meas = meas.sigma_BN, meas.omega_BN_B
+            ref = ref_fn(t)
+            if k == 0 and mrp is None:
+                pp.reset(t, sigma_meas, omega_meas, ref)
+            if mrp is None:
+                tau, err, sig = pp.torque(t, sigma_meas, omega_meas, ref, dt)
+            else:
+                tau, err = mrp.torque(t, sigma_meas, omega_meas, ref)
+            tau_applied = np.clip(tau, -limit, limit)
+            sat.set_torque(tau_applied)
+            # log the true state (the sensors may be noisy)
+            sigma_BN = sat.sigma_BN
+            sigma_BR_true = mrp_error(sigma_BN, ref.sigma_RN)
+            log["t"][k] = t
+            log["sigma_BN"][k] = sigma_BN
+            log["q_BN"][k] = sat.q_BN
+            log["sigma_RN"][k] = ref.sigma_RN
+            log["omega_BN_B"][k] = sat.omega_BN_B
+            log["omega_RN_B"][k] = err.omega_RN_B
+            log["torque_B"][k] = tau_applied
+            log["torque_cmd_B"][k] = tau
+            log["sigma_BR"][k] = sigma_BR_true
+            log["e"][k] = 4.0 * sigma_BR_true
+            log["rho"][k] = funnel.value(t)
+            log["panel_angle"][k] = sat.panel_angle
+            log["panel_rate"][k] = sat.panel_rate
+            log["pointing_error_deg"][k] = principal_angle(
+                sigma_BR_true if target is None else mrp_error(sigma_BN, target)) / DEG
+            if mrp is None:
+                _a_c, th, ga, r = pp.ctrl.layout.unpack(pp.state)
+                log["z"][k], log["omega"][k], log["u"][k] = sig.z, sig.omega, sig.u
+                log["theta_hat"][k], log["gamma_hat"][k], log["r"][k] = th, ga, r[:, 0]
+                log["sigma1"][k], log["sigma2"][k] = sig.sigma1, sig.sigma2
+            k_last = k
+            if mrp is None and np.any(np.abs(log["e"][k]) >= log["rho"][k]):
+                i = int(np.argmax(np.abs(log["e"][k]) / log["rho"][k]))
+                status = "funnel_breached"
+                message = (f"funnel breached at t = {t:.6g} s on axis {'xyz'[i]}:"
+                           f" |e| = {abs(log['e'][k, i]) / DEG:.5g}°"
+                           f" >= rho = {log['rho'][k, i] / DEG:.5g}°")
+                break
+            if not np.all(np.isfinite(tau)):
+                status, message = "non_finite", f"non-finite torque command at t = {t:.6g} s"
+                break
+            if k < N - 1:
+                sat.step(n_sub)
+            if ctx.progress is not None and k % 100 == 0:
+                ctx.progress(t, cfg.t_final)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted by the user at t = {log['t'][max(k_last, 0)]:.6g} s"
+    except SimulationDiverged as exc:
+        status, message = "non_finite", f"physics diverged: {exc}"
+    keep = k_last + 1
+    series = {name: arr[:keep] for name, arr in log.items()}
+    metrics = attitude_metrics(series, cfg, status)
+    if status == "completed":
+        missed = [name for name, tgt in metrics["targets"].items() if not tgt["met"]]
+        message = "completed: all targets met" if not missed else f"completed; targets missed: {', '.join(missed)}"
+        if missed and c.kind == "pptc":
+            status = "target_missed"
+    return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
+                     table=attitude_table({c.kind: metrics}))
+
+
+def first_time_below(t: np.ndarray, err: np.ndarray, level: float) -> float | None:
+    """First time after which err stays below level (None if it never settles)."""
+    above = np.flatnonzero(err >= level)
+    if above.size == 0:
+        return float(t[0])
+    if above[-1] == err.size - 1:
+        return None
+    return float(t[above[-1] + 1])
+
+
+def attitude_metrics(s: dict, cfg: SlewConfig, status: str) -> dict:
+    t = s["t"]
+    T = cfg.controller.T
+    err = s["pointing_error_deg"]
+    after = t >= T - 1e-9
+    iT = int(np.argmin(np.abs(t - T))) if t.size else 0
+    ratio = np.abs(s["e"]) / s["rho"]
+    tau = s["torque_B"]
+    dt = cfg.control.period
+    reached = bool(t.size and t[-1] >= T - 1e-9)
+    m = {
+        "pointing_error_at_T_deg": float(err[iT]) if reached else None,
+        "max_pointing_error_after_T_deg": float(np.max(err[after])) if np.any(after) else None,
+        "final_pointing_error_deg": float(err[-1]) if t.size else None,
+        "time_below_1deg_s": first_time_below(t, err, 1.0),
+        "time_below_0p1deg_s": first_time_below(t, err, 0.1),
+        "time_below_0p01deg_s": first_time_below(t, err, 0.01),
+        "funnel_margin_min": float(np.min(1.0 - ratio)) if t.size else None,
+        "funnel_breached": bool(np.any(ratio >= 1.0)),
+        "peak_torque_Nm": float(np.max(np.abs(tau))) if t.size else None,
+        "torque_energy": float(np.sum(tau * tau) * dt),  # ∫‖τ‖² dt, exact for a zero-order hold
+        "torque_total_variation": float(np.sum(np.abs(np.diff(tau, axis=0)))),
+        "peak_panel_deflection_rad": float(np.max(np.abs(s["panel_angle"]))) if s["panel_angle"].size else 0.0,
+        "residual_vibration_rad": float(np.max(np.abs(s["panel_angle"][after]))) if np.any(after) else None,
+        "sim_time_s": float(t[-1]) if t.size else 0.0,
+    }
+    prec = m["max_pointing_error_after_T_deg"]
+    m["targets"] = {
+        "funnel_kept": {"value": not m["funnel_breached"], "met": not m["funnel_breached"] and reached},
+        "funnel_margin": {"value": m["funnel_margin_min"], "limit": cfg.margin_target,
+                          "met": m["funnel_margin_min"] is not None and m["funnel_margin_min"] >= cfg.margin_target},
+        "precision_after_T": {"value": prec, "limit": cfg.precision_deg,
+                              "met": prec is not None and prec <= cfg.precision_deg},
+        "torque_within_limit": {"value": m["peak_torque_Nm"], "limit": cfg.actuator.torque_limit,
+                                "met": m["peak_torque_Nm"] is not None
+                                and m["peak_torque_Nm"] <= cfg.actuator.torque_limit + 1e-9},
+    }
+    return m
+
+
+def attitude_table(rows: dict[str, dict]) -> str:
+    def f(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    head = (f"{'controller':<14} {'err@T [deg]':>11} {'max err>T':>10} {'t<1deg':>7} {'t<0.1deg':>8} {'t<0.01':>7}"
+            f" {'margin':>7} {'peak tau':>8} {'int tau^2':>10} {'TV(tau)':>9} {'panel pk':>9} {'resid':>9}")
+    lines = [head]
+    for name, m in rows.items():
+        lines.append(
+            f"{name:<14} {f(m['pointing_error_at_T_deg'], '11.3e')} {f(m['max_pointing_error_after_T_deg'], '10.3e')}"
+            f" {f(m['time_below_1deg_s'], '7.2f')} {f(m['time_below_0p1deg_s'], '8.2f')}"
+            f" {f(m['time_below_0p01deg_s'], '7.2f')} {f(m['funnel_margin_min'], '7.3f')}"
+            f" {f(m['peak_torque_Nm'], '8.2f')} {m['torque_energy']:>10.4g} {m['torque_total_variation']:>9.4g}"
+            f" {m['peak_panel_deflection_rad']:>9.2e} {f(m['residual_vibration_rad'], '9.2e')}"
+        )
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Slew3DConfig(SlewConfig):
+    """A 120° rest-to-rest rotation about (1, 1, 1)/√3, prescribed time T = 50 s."""
+
+    t_final: float = 80.0
+    reference: ReferenceConfig = field(
+        default_factory=lambda: ReferenceConfig(angle_deg=120.0, axis=(1.0, 1.0, 1.0), duration=40.0))
+    controller: ControllerConfig = field(default_factory=lambda: ControllerConfig(T=50.0))
+
+
+@dataclass(frozen=True)
+class TrackConfig(SlewConfig):
+    """A two-axis ground-target scan with rates near 0.5°/s, prescribed time T = 30 s."""
+
+    t_final: float = 60.0
+    reference: ReferenceConfig = field(default_factory=lambda: ReferenceConfig(profile="scan"))
+
+
+SLEW3D = Scenario(
+    name="slew3d",
+    summary="Rest-to-rest 120 deg rotation about (1,1,1)/sqrt(3), prescribed time T = 50 s",
+    config_type=Slew3DConfig,
+    run=run_attitude,
+)
+
+TRACK = Scenario(
+    name="track",
+    summary="Track a two-axis ground-target scan (rates near 0.5 deg/s), prescribed time T = 30 s",
+    config_type=TrackConfig,
+    run=run_attitude,
+)
+
+SLEW = Scenario(
+    name="slew",
+    summary="Rest-to-rest 60 deg slew about +z_B of the flexible spacecraft, prescribed time T = 30 s",
+    config_type=SlewConfig,
+    run=run_attitude,
+)
