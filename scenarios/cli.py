@@ -132,6 +132,7 @@ def cmd_run(args) -> int:
     )
     if scenario.record is not None and not args.no_record:
         rrd = out / "recording.rrd"
+        result.extra.setdefault("scenario", args.name)
         try:
             scenario.record(result, rrd, f"{out.name}-seed{args.seed}", args.spawn)
             summary["recording"] = str(rrd.name)
