@@ -1,4 +1,4 @@
-"""The ``pptc`` command line.
+"""The ``pptc`` command line (``python -m scenarios`` is the same).
 
 Exit codes: 0 the run completed and met its funnel/targets; 1 it completed but breached its funnel,
 went non-finite or missed a target; 2 bad input (nothing was run); 130 interrupted (Ctrl-C).
@@ -11,15 +11,18 @@ import importlib.metadata
 import json
 import os
 import platform
+import shutil
+import subprocess
 import sys
 import time
 from pathlib import Path
 
-from scenarios.config import ConfigError, apply_overrides, load_toml, to_toml
-from scenarios.registry import RunContext, RunOutput, get_scenario, scenario_names
-from scenarios.runfolder import write_config, write_summary, write_timeseries
+from scenarios.config import ConfigError, apply_overrides, load_toml, to_dict, to_toml
+from scenarios.registry import RunContext, RunOutput, Scenario, get_scenario, scenario_names
+from scenarios.runfolder import atomic_write_bytes, jsonable, write_config, write_summary, write_timeseries
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+CONFIG_DIR = Path(__file__).parent / "configs"
 
 
 def _versions() -> dict[str, str]:
@@ -30,6 +33,10 @@ def _versions() -> dict[str, str]:
         except importlib.metadata.PackageNotFoundError:
             out[pkg] = "not installed"
     return out
+
+
+def _display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 class Progress:
@@ -66,124 +73,315 @@ def _exit_code(status: str) -> int:
         return EXIT_OK
     if status == "interrupted":
         return EXIT_INTERRUPTED
+    if status == "bad_input":
+        return EXIT_BAD_INPUT
     return EXIT_FAILED
 
 
-def cmd_list(args) -> int:
-    for name in scenario_names():
-        try:
-            print(f"{name:<12} {get_scenario(name).summary}")
-        except ImportError as exc:  # an optional scenario whose module is not available
-            print(f"{name:<12} (unavailable: {exc})")
-    return EXIT_OK
+def _err(prefix: str, text: str) -> None:
+    print(f"{prefix}: {text}", file=sys.stderr)
 
 
-def cmd_run(args) -> int:
-    try:
-        scenario = get_scenario(args.name)
-    except KeyError as exc:
-        print(f"pptc run: {exc.args[0]}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    try:
-        cfg = load_toml(scenario.config_type, args.config) if args.config else scenario.config_type()
-        cfg = apply_overrides(cfg, args.set or [])
-    except ConfigError as exc:
-        print(f"pptc run {args.name}: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+# ----------------------------------------------------------------------------------------- building a run
+def resolve_config(scenario: Scenario, config_file: str | None, overrides: list[str], controller: str | None):
+    """Defaults (or the file), then --controller, then --set; ConfigError on any bad key or value."""
+    cfg = load_toml(scenario.config_type, config_file) if config_file else scenario.config_type()
+    sets = list(overrides)
+    if controller is not None:
+        if scenario.select_controller is None:
+            raise ConfigError(f"scenario {scenario.name!r} has no --controller choice")
+        if scenario.controllers and controller not in scenario.controllers:
+            raise ConfigError(f"--controller {controller!r} is not allowed; allowed: {', '.join(scenario.controllers)}")
+        sets = scenario.select_controller(controller) + sets
+    return apply_overrides(cfg, sets)
 
-    out = Path(args.out or f"runs/{args.name}")
+
+def _controller_of(cfg) -> str | None:
+    d = to_dict(cfg)
+    if isinstance(d.get("controller"), dict):
+        return d["controller"].get("kind")
+    if "controllers" in d:
+        return ",".join(d["controllers"])
+    return None
+
+
+def execute(scenario: Scenario, cfg, out: Path, *, seed: int, record: bool, spawn: bool, quiet: bool) -> dict:
+    """Run one scenario into the run folder ``out``; returns the final summary (also on disk)."""
     summary = {
-        "scenario": args.name,
-        "seed": args.seed,
+        "scenario": scenario.name,
+        "controller": _controller_of(cfg),
+        "seed": seed,
         "versions": _versions(),
-        "parameters": json.loads(json.dumps(_plain(cfg))),
+        "parameters": jsonable(to_dict(cfg)),
         "status": "running",
         "message": "the run started and has not finished",
         "metrics": {},
     }
-    write_config(out, to_toml(cfg, header=f"pptc run {args.name}: fully resolved config"))
+    write_config(out, to_toml(cfg, header=f"pptc run {scenario.name}: fully resolved config (--config repeats it)",
+                              comments=True))
     write_summary(out, summary)
-
-    progress = Progress(enabled=not args.quiet)
-    ctx = RunContext(quiet=args.quiet, seed=args.seed, progress=progress)
+    progress = Progress(enabled=not quiet)
+    ctx = RunContext(quiet=quiet, seed=seed, progress=progress)
     wall0 = time.perf_counter()
     try:
         result = scenario.run(cfg, ctx)
     except KeyboardInterrupt:
         result = RunOutput(status="interrupted", message="interrupted by the user", metrics={}, timeseries={})
-    except (ValueError, TypeError) as exc:  # bad input found when the scenario builds its objects
+    except (ValueError, TypeError, FileNotFoundError) as exc:  # bad input found while building the objects
         progress.close()
         summary.update(status="bad_input", message=str(exc))
         write_summary(out, summary)
-        print(f"pptc run {args.name}: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return summary
     progress.close()
-    wall = time.perf_counter() - wall0
-
+    summary["wall_time_s"] = time.perf_counter() - wall0
     if result.timeseries:
         write_timeseries(out, result.timeseries)
     t_series = result.timeseries.get("t")
-    summary.update(
-        status=result.status,
-        message=result.message,
-        metrics=result.metrics,
-        wall_time_s=wall,
-        sim_time_s=float(t_series[-1]) if t_series is not None and len(t_series) else None,
-    )
-    if scenario.record is not None and not args.no_record:
+    summary.update(status=result.status, message=result.message, metrics=result.metrics, table=result.table,
+                   sim_time_s=float(t_series[-1]) if t_series is not None and len(t_series) else None)
+    write_summary(out, summary)
+    if scenario.record is not None and record:
         rrd = out / "recording.rrd"
-        result.extra.setdefault("scenario", args.name)
+        result.extra.setdefault("scenario", scenario.name)
         try:
-            scenario.record(result, rrd, f"{out.name}-seed{args.seed}", args.spawn)
-            summary["recording"] = str(rrd.name)
+            scenario.record(result, rrd, f"{out.name}-seed{seed}", spawn)
+            summary["recording"] = rrd.name
         except KeyboardInterrupt:
             summary.update(status="interrupted", message=result.message + "; interrupted while writing the recording")
-        if args.spawn and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            print("pptc: no display found: not opening a live viewer; the recording is in the run folder",
-                  file=sys.stderr)
-    write_summary(out, summary)
-    if not args.quiet:
-        if result.table:
-            print(result.table)
-        print(f"status: {summary['status']} ({summary['message']})")
-        print(f"run folder: {out}")
-        if "recording" in summary:
-            print(f"recording: {out / summary['recording']}  (open it with: rerun {out / summary['recording']}"
-                  f"  or  pptc view {out})")
+        if spawn and not _display():
+            _err("pptc", "no display found: not opening a live viewer; the recording is in the run folder")
+        write_summary(out, summary)
+    return summary
+
+
+def _report(summary: dict, out: Path, quiet: bool) -> None:
+    if quiet:
+        return
+    if summary.get("table"):
+        print(summary["table"])
+    print(f"status: {summary['status']} ({summary['message']})")
+    print(f"run folder: {out}")
+    if "recording" in summary:
+        rrd = out / summary["recording"]
+        print(f"recording: {rrd}  (open it with: pptc view {out}   or   rerun {rrd})")
+
+
+# ----------------------------------------------------------------------------------------- commands
+def cmd_list(args) -> int:
+    for name in scenario_names():
+        try:
+            print(f"{name:<10} {get_scenario(name).summary}")
+        except ImportError as exc:  # an optional scenario whose module is not available
+            print(f"{name:<10} (unavailable: {exc})")
+    return EXIT_OK
+
+
+def _scenario_or_error(name: str, prefix: str) -> Scenario | None:
+    try:
+        return get_scenario(name)
+    except KeyError as exc:
+        _err(prefix, exc.args[0])
+        return None
+
+
+def cmd_run(args) -> int:
+    prefix = f"pptc run {args.name}"
+    scenario = _scenario_or_error(args.name, prefix)
+    if scenario is None:
+        return EXIT_BAD_INPUT
+    try:
+        cfg = resolve_config(scenario, args.config, args.set or [], args.controller)
+    except ConfigError as exc:
+        _err(prefix, str(exc))
+        return EXIT_BAD_INPUT
+    out = Path(args.out or f"runs/{args.name}")
+    summary = execute(scenario, cfg, out, seed=args.seed, record=not args.no_record, spawn=args.spawn,
+                      quiet=args.quiet)
+    if summary["status"] == "bad_input":
+        _err(prefix, summary["message"])
+    else:
+        _report(summary, out, args.quiet)
     return _exit_code(summary["status"])
 
 
-def _plain(cfg):
-    from scenarios.config import to_dict
+def cmd_compare(args) -> int:
+    prefix = f"pptc compare {args.name}"
+    scenario = _scenario_or_error(args.name, prefix)
+    if scenario is None:
+        return EXIT_BAD_INPUT
+    if not scenario.controllers:
+        _err(prefix, "this scenario has no controllers to compare")
+        return EXIT_BAD_INPUT
+    out = Path(args.out or f"runs/compare-{args.name}")
+    try:
+        cfgs = {c: resolve_config(scenario, args.config, args.set or [], c) for c in scenario.controllers}
+    except ConfigError as exc:
+        _err(prefix, str(exc))
+        return EXIT_BAD_INPUT
+    rows, statuses = {}, {}
+    for name, cfg in cfgs.items():
+        if not args.quiet:
+            print(f"running {name} ...", flush=True)
+        s = execute(scenario, cfg, out / name, seed=args.seed, record=not args.no_record, spawn=False,
+                    quiet=True)
+        rows[name], statuses[name] = s["metrics"], s["status"]
+        if s["status"] in ("interrupted", "bad_input"):
+            break
+    table = _comparison_table(scenario, rows)
+    comparison = {"scenario": scenario.name, "seed": args.seed, "status": statuses, "metrics": rows,
+                  "table": table}
+    atomic_write_bytes(out / "comparison.json", (json.dumps(jsonable(comparison), indent=2) + "\n").encode())
+    if not args.quiet:
+        print(table)
+        print(f"comparison: {out / 'comparison.json'}")
+    if "interrupted" in statuses.values():
+        return EXIT_INTERRUPTED
+    return EXIT_OK if all(st in ("completed", "target_missed") for st in statuses.values()) else EXIT_FAILED
 
-    return to_dict(cfg)
+
+def _comparison_table(scenario: Scenario, rows: dict) -> str:
+    try:
+        from scenarios.slew import attitude_table
+    except ImportError:  # pragma: no cover
+        attitude_table = None
+    if attitude_table is not None and all("pointing_error_at_T_deg" in m for m in rows.values()):
+        return attitude_table(rows)
+    return json.dumps(jsonable(rows), indent=1)
+
+
+def cmd_paper(args) -> int:
+    out = Path(args.out or "runs/paper")
+    codes = []
+    for name in ("paper-ex1", "paper-ex2"):
+        scenario = _scenario_or_error(name, "pptc paper")
+        if scenario is None:
+            return EXIT_BAD_INPUT
+        s = execute(scenario, scenario.config_type(), out / name, seed=0, record=not args.no_record,
+                    spawn=False, quiet=args.quiet)
+        _report(s, out / name, args.quiet)
+        codes.append(_exit_code(s["status"]))
+        if codes[-1] == EXIT_INTERRUPTED:
+            return EXIT_INTERRUPTED
+    return max(codes)
+
+
+def _load_summary(folder: str) -> dict | None:
+    path = Path(folder) / "summary.json"
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        _err("pptc", f"no run folder at {folder} (missing {path})")
+    except json.JSONDecodeError as exc:
+        _err("pptc", f"{path} is not valid JSON: {exc}")
+    return None
+
+
+def cmd_show(args) -> int:
+    s = _load_summary(args.dir)
+    if s is None:
+        return EXIT_BAD_INPUT
+    print(f"scenario: {s.get('scenario')}   controller: {s.get('controller')}   seed: {s.get('seed')}")
+    print(f"status: {s.get('status')} ({s.get('message')})")
+    if s.get("wall_time_s") is not None:
+        print(f"sim time: {s.get('sim_time_s')} s   wall time: {s['wall_time_s']:.2f} s")
+    if s.get("table"):
+        print(s["table"])
+    else:
+        print(json.dumps(s.get("metrics", {}), indent=2))
+    if "recording" in s:
+        print(f"recording: {Path(args.dir) / s['recording']}")
+    return EXIT_OK
+
+
+def cmd_view(args) -> int:
+    rrd = Path(args.dir) / "recording.rrd"
+    if not rrd.exists():
+        _err("pptc view", f"no recording at {rrd} (was the run made with --no-record?)")
+        return EXIT_BAD_INPUT
+    viewer = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    if not _display():
+        _err("pptc view", f"no display found. Serve it to a browser instead: {viewer} --serve-web {rrd}")
+        return EXIT_FAILED
+    return subprocess.call([viewer, str(rrd)])
+
+
+def cmd_config(args) -> int:
+    scenario = _scenario_or_error(args.name, "pptc config")
+    if scenario is None:
+        return EXIT_BAD_INPUT
+    print(to_toml(scenario.config_type(), header=scenario_config_header(scenario), comments=True), end="")
+    return EXIT_OK
+
+
+def scenario_config_header(scenario: Scenario) -> str:
+    return (f"Scenario {scenario.name!r}: {scenario.summary}.\n"
+            f"Every parameter, with its default. Run it with: pptc run {scenario.name} --config THIS_FILE\n"
+            "Override one value with --set key.path=value (same dotted paths as here).")
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="pptc",
-        description="Practical prescribed-time prescribed-performance control: scenarios, paper examples, runs.",
+        description="Practical prescribed-time prescribed-performance control: scenarios, paper examples, runs. "
+                    "Exit codes: 0 completed and funnel/targets met, 1 funnel breached / non-finite / target missed, "
+                    "2 bad input, 130 interrupted.",
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    sp = sub.add_parser("list", help="list the scenarios",
-                        description="List the scenarios with a one-line description.")
+    sp = sub.add_parser("list", help="list the scenarios", description="List the scenarios with a one-line summary.")
     sp.set_defaults(func=cmd_list)
 
+    def run_options(sp, single: bool):
+        sp.add_argument("--config", metavar="FILE.toml", help="scenario config file (default: the scenario's defaults)")
+        sp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                        help="override a config value; VALUE is TOML (30.0, [0.0, 0.0, 1.0], \"pptc\"), else a string")
+        if single:
+            sp.add_argument("--controller", metavar="NAME", help="run this controller (see `pptc compare --help`)")
+        sp.add_argument("--out", metavar="DIR", help="output folder")
+        sp.add_argument("--seed", type=int, default=0, help="random seed (sensor noise, dispersions)")
+        sp.add_argument("--no-record", action="store_true", help="do not write a Rerun recording")
+        if single:
+            sp.add_argument("--spawn", action="store_true",
+                            help="also open a live Rerun viewer (only where a display exists)")
+        sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
     sp = sub.add_parser("run", help="run a scenario and write a run folder",
-                        description="Run a named scenario and write DIR/config.toml, DIR/summary.json and "
-                                    "DIR/timeseries.npz. Exit code 0 = completed and funnel kept, 1 = funnel "
-                                    "breached / non-finite / target missed, 2 = bad input, 130 = interrupted.")
+                        description="Run a named scenario and write DIR/config.toml, DIR/summary.json, "
+                                    "DIR/timeseries.npz and DIR/recording.rrd. Exit code 0 = completed and funnel "
+                                    "kept, 1 = funnel breached / non-finite / target missed, 2 = bad input, "
+                                    "130 = interrupted.")
     sp.add_argument("name", help="scenario name (see `pptc list`)")
-    sp.add_argument("--out", metavar="DIR", help="run folder (default runs/NAME)")
-    sp.add_argument("--config", metavar="FILE.toml", help="scenario config file (default: the scenario's defaults)")
-    sp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
-                    help="override a config value; VALUE is TOML (30.0, [0.0, 0.0, 1.0], \"pptc\"), else a string")
-    sp.add_argument("--seed", type=int, default=0, help="random seed (sensor noise, dispersions)")
-    sp.add_argument("--no-record", action="store_true", help="do not write a Rerun recording")
-    sp.add_argument("--spawn", action="store_true", help="also open a live Rerun viewer (only where a display exists)")
-    sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    run_options(sp, single=True)
     sp.set_defaults(func=cmd_run)
+
+    sp = sub.add_parser("compare", help="run every controller on one scenario, one table",
+                        description="Run every controller of a scenario (attitude scenarios: pptc, mrp-feedback) "
+                                    "with the same config; write DIR/<controller>/ run folders and "
+                                    "DIR/comparison.json, print one table.")
+    sp.add_argument("name", help="scenario name")
+    run_options(sp, single=False)
+    sp.set_defaults(func=cmd_compare)
+
+    sp = sub.add_parser("paper", help="run both paper examples and print their tables",
+                        description="Run the paper's Example 1 and Example 2 into DIR/paper-ex1 and DIR/paper-ex2.")
+    sp.add_argument("--out", metavar="DIR", help="output folder (default runs/paper)")
+    sp.add_argument("--no-record", action="store_true", help="do not write Rerun recordings")
+    sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.set_defaults(func=cmd_paper)
+
+    sp = sub.add_parser("show", help="print a finished run's summary", description="Print DIR/summary.json readably.")
+    sp.add_argument("dir", help="run folder")
+    sp.set_defaults(func=cmd_show)
+
+    sp = sub.add_parser("view", help="open a run's recording in the Rerun viewer",
+                        description="Open DIR/recording.rrd in the Rerun viewer (needs a display).")
+    sp.add_argument("dir", help="run folder")
+    sp.set_defaults(func=cmd_view)
+
+    sp = sub.add_parser("config", help="print a scenario's full config file with comments",
+                        description="Print every parameter of a scenario with its default and unit, as TOML.")
+    sp.add_argument("name", help="scenario name")
+    sp.set_defaults(func=cmd_config)
     return p
 
 

@@ -10,14 +10,19 @@ the source (file or ``--set``) and what is allowed; values are range-checked by 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
+import re
+import textwrap
 import tomllib
 import types
 import typing
 from pathlib import Path
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
-__all__ = ["ConfigError", "apply_overrides", "from_dict", "load_toml", "parse_value", "to_dict", "to_toml"]
+__all__ = [
+    "ConfigError", "apply_overrides", "field_comments", "from_dict", "load_toml", "parse_value", "to_dict", "to_toml",
+]
 
 
 class ConfigError(ValueError):
@@ -175,19 +180,46 @@ def _toml_value(v) -> str:
     raise TypeError(f"cannot write {v!r} as TOML")
 
 
-def to_toml(cfg, header: str = "") -> str:
-    """The fully resolved config as TOML (scalars first, then one table per nested dataclass)."""
-    lines = [f"# {line}" for line in header.splitlines()]
+def field_comments(cls) -> dict[str, str]:
+    """The trailing ``# comment`` of each field in the dataclass source (units, meaning), by field name."""
+    out: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        if not dataclasses.is_dataclass(klass):
+            continue
+        try:
+            src = textwrap.dedent(inspect.getsource(klass))
+        except (OSError, TypeError):
+            continue
+        for tok_line in src.splitlines():
+            m = re.match(r"\s*(\w+)\s*:\s*[^#=]+(?:=[^#]*)?#\s*(.+)$", tok_line)
+            if m:
+                out[m.group(1)] = m.group(2).strip()
+    return out
 
-    def emit(d: dict, path: str):
-        scalars = {k: v for k, v in d.items() if not isinstance(v, dict)}
-        tables = {k: v for k, v in d.items() if isinstance(v, dict)}
+
+def to_toml(cfg, header: str = "", comments: bool = False) -> str:
+    """The fully resolved config as TOML (scalars first, then one table per nested dataclass).
+
+    With ``comments``, each key carries the comment of its field in the dataclass source.
+    """
+    lines = [f"# {line}" if line else "#" for line in header.splitlines()]
+
+    def emit(obj, path: str):
+        d = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj) if f.init}
+        notes = field_comments(type(obj)) if comments else {}
+        scalars = {k: v for k, v in d.items() if not dataclasses.is_dataclass(v)}
+        tables = {k: v for k, v in d.items() if dataclasses.is_dataclass(v)}
         if path:
             lines.append(f"\n[{path}]")
+            if comments and type(obj).__doc__ and not type(obj).__doc__.startswith(type(obj).__name__ + "("):
+                lines.append(f"# {type(obj).__doc__.strip().splitlines()[0]}")
         for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v)}")
+            text = f"{k} = {_toml_value(to_dict(v) if isinstance(v, tuple) else v)}"
+            if k in notes:
+                text = f"{text:<40} # {notes[k]}"
+            lines.append(text)
         for k, v in tables.items():
             emit(v, f"{path}.{k}" if path else k)
 
-    emit(to_dict(cfg), "")
+    emit(cfg, "")
     return "\n".join(lines) + "\n"

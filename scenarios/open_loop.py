@@ -83,8 +83,8 @@ def _steps(key: str, value: float, unit_key: str, unit: float) -> int:
 class PhysicsSection:
     """``[physics]``: MuJoCo integrator and time step (s)."""
 
-    integrator: Integrator = "RK4"
-    timestep: float = 0.001
+    integrator: Integrator = "RK4"  # MuJoCo integrator: RK4 | implicitfast | Euler | implicit
+    timestep: float = 0.001  # s, physics step
 
     def __post_init__(self) -> None:
         if self.integrator not in get_args(Integrator):
@@ -101,8 +101,8 @@ class InitialSection:
     Panel angles and rates start at the spacecraft file's ``initial_angle`` / ``initial_rate``.
     """
 
-    sigma_BN: tuple[float, ...] = (0.0, 0.0, 0.0)
-    omega_BN_B: tuple[float, ...] = (0.0, 0.0, 0.0)
+    sigma_BN: tuple[float, ...] = (0.0, 0.0, 0.0)  # initial hub attitude, MRP
+    omega_BN_B: tuple[float, ...] = (0.0, 0.0, 0.0)  # rad/s, initial hub rate, B frame
 
     def __post_init__(self) -> None:
         sigma = _vec3("initial.sigma_BN", self.sigma_BN)
@@ -118,7 +118,7 @@ class InitialSection:
 class OpenLoopSection:
     """``[open_loop]``: ``torque_schedule`` rows ``(t_end [s], tau_x, tau_y, tau_z [N m, B frame])``."""
 
-    torque_schedule: tuple[tuple[float, ...], ...] = ((5.0, 0.0, 0.0, 10.0),)
+    torque_schedule: tuple[tuple[float, ...], ...] = ((5.0, 0.0, 0.0, 10.0),)  # rows [t_end s, tau_B N m ×3]
 
     def __post_init__(self) -> None:
         rows = []
@@ -148,7 +148,7 @@ class OpenLoopSection:
 class OutputSection:
     """``[output]``: sampling interval of the saved time series (s), a multiple of the time step."""
 
-    dt: float = 0.01
+    dt: float = 0.01  # s, sampling of the saved series
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dt", _positive("output.dt", self.dt))
@@ -163,8 +163,8 @@ class OpenLoopConfig:
     spacecraft (panels, wheels: variable-length tables) in its own file, shared by all scenarios.
     """
 
-    t_final: float = 30.0
-    spacecraft: str = "default"
+    t_final: float = 30.0  # s
+    spacecraft: str = "default"  # "default" (scenarios/configs/default_spacecraft.toml) or a TOML path
     physics: PhysicsSection = field(default_factory=PhysicsSection)
     initial: InitialSection = field(default_factory=InitialSection)
     open_loop: OpenLoopSection = field(default_factory=OpenLoopSection)

@@ -30,7 +30,7 @@ PAPER_TABLE1_ENERGY = {20.0: 1066.0, 30.0: 1128.0, 50.0: 1231.0, 100.0: 1422.0}
 class SolverConfig:
     """Integration of the closed loop: an adaptive scipy method, or fixed-step ``rk4`` with step ``dt``."""
 
-    method: Literal["RK45", "RK23", "DOP853", "LSODA", "Radau", "BDF", "rk4"] = "RK45"
+    method: Literal["RK45", "RK23", "DOP853", "LSODA", "Radau", "BDF", "rk4"] = "RK45"  # scipy method, or rk4
     rtol: float = 1e-8  # adaptive methods only
     atol: float = 1e-10  # adaptive methods only
     dt: float = 1e-4  # rk4 only [s]
@@ -66,17 +66,17 @@ def _ex1_regressor(xbar: np.ndarray, t: float) -> np.ndarray:
 class Example1Config:
     """Example 1 of the paper. Units: seconds; x is dimensionless."""
 
-    sigma_bars: tuple[float, ...] = (20.0, 30.0, 50.0, 100.0)
+    sigma_bars: tuple[float, ...] = (20.0, 30.0, 50.0, 100.0)  # σ̄ of each run (> 1)
     T: float = 0.5  # prescribed time [s]
-    upsilon_sigma: float = 0.4
-    rho_0: float = 3.0
-    rho_T: float = 0.2
-    upsilon_rho: float = 1.0
-    varsigma_z: float = 1.0
-    iota_theta: float = 0.1
+    upsilon_sigma: float = 0.4  # υ_σ, shape of σ(t)
+    rho_0: float = 3.0  # ρ(0), units of x
+    rho_T: float = 0.2  # ρ(t ≥ T), units of x
+    upsilon_rho: float = 1.0  # υ_ρ, shape of ρ(t)
+    varsigma_z: float = 1.0  # ς_z > 1/2, 1/s
+    iota_theta: float = 0.1  # ι_ϑ, adaptation gain
     epsilon_rate: float = 0.1  # ε(t) = exp(−a t)
     g_lower: float = 0.5  # unstated in the paper: min of 1 − 0.5 cos(t x)
-    x0: float = 2.0
+    x0: float = 2.0  # x(0)
     theta_hat0: float = 0.0  # unstated in the paper
     t_final: float = 10.0  # horizon [s], unstated in the paper
     output_dt: float = 1e-3  # sampling of the saved series [s]

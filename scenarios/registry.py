@@ -77,6 +77,9 @@ class Scenario:
     run: Callable[[Any, RunContext], RunOutput]
     # record(output, path, recording_id, spawn) writes the run's Rerun recording; None: nothing to record yet
     record: Callable[[RunOutput, Path, str, bool], None] | None = None
+    # the controllers `pptc compare` runs, and the --set overrides that select one (`--controller NAME`)
+    controllers: tuple[str, ...] = ()
+    select_controller: Callable[[str], list[str]] | None = None
 
 
 def scenario_names() -> list[str]:

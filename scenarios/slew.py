@@ -38,8 +38,8 @@ DEG = math.pi / 180.0
 # ----------------------------------------------------------------------------------------- config
 @dataclass(frozen=True)
 class PhysicsConfig:
-    integrator: Literal["RK4", "implicitfast", "Euler", "implicit"] = "RK4"
-    timestep: float = 1e-3  # s
+    integrator: Literal["RK4", "implicitfast", "Euler", "implicit"] = "RK4"  # MuJoCo integrator
+    timestep: float = 1e-3  # s, physics step
 
 
 @dataclass(frozen=True)
@@ -51,8 +51,8 @@ class ControlConfig:
 class ReferenceConfig:
     # smooth: septic eigen-axis profile to the target; step: the target from t = 0;
     # scan: a two-axis ground-target scan [RN] = M_y(θ(t)) M_z(ψ(t)), ψ = A_z(1 − cos Ω_z t), θ = A_y(1 − cos Ω_y t)
-    profile: Literal["smooth", "step", "scan"] = "smooth"
-    angle_deg: float = 60.0  # slews
+    profile: Literal["smooth", "step", "scan"] = "smooth"  # smooth (septic eigen-axis) | step | scan
+    angle_deg: float = 60.0  # deg, slew angle
     axis: tuple[float, ...] = (0.0, 0.0, 1.0)  # slews: rotation axis in N (= B at t = 0)
     duration: float = 25.0  # s, smooth profile only; must end before controller.T
     scan_amplitude_deg: tuple[float, ...] = (3.0, 5.0)  # (A_y, A_z), scan only
@@ -63,26 +63,26 @@ class ReferenceConfig:
 class ControllerConfig:
     """Controller choice and gains. Funnel values are per axis, in degrees of x₁ = 4σ_BR ≈ angle."""
 
-    kind: Literal["pptc", "mrp-feedback"] = "pptc"
+    kind: Literal["pptc", "mrp-feedback"] = "pptc"  # the controller
     K: float = 150.0  # N m, MRP feedback (uses the 40 N m budget on the 60° step)
     P: float = 400.0  # N m s, MRP feedback
     T: float = 30.0  # s, prescribed time
-    rho_0_deg: float = 1.0
-    rho_T_deg: float = 0.005
-    upsilon_rho: float = 1.0
-    sigma_bar: float = 4.0
-    upsilon_sigma: float = 1.0
-    varsigma_z: tuple[float, ...] = (0.6, 3.0)
-    varsigma_omega: float = 1.0
-    iota_theta: tuple[float, ...] = (0.05, 0.05)
-    iota_gamma: float = 0.1
-    epsilon_rate: float = 0.3
+    rho_0_deg: float = 1.0  # deg, funnel ρ(0) per axis (eq:mu with μ₀ = ρ₀)
+    rho_T_deg: float = 0.005  # deg, funnel ρ(t ≥ T) per axis: √3·ρ_T bounds the pointing error after T
+    upsilon_rho: float = 1.0  # υ_ρ, shape of ρ(t)
+    sigma_bar: float = 4.0  # σ̄ > 1, final value of the rate function σ₁
+    upsilon_sigma: float = 1.0  # υ_σ, shape of σ₁(t)
+    varsigma_z: tuple[float, ...] = (0.6, 3.0)  # (ς_z1 > 1/2, ς_z2), 1/s: outer and inner loop gains
+    varsigma_omega: float = 1.0  # ς_ω, 1/s, filter gain (eq:filter1)
+    iota_theta: tuple[float, ...] = (0.05, 0.05)  # ι_ϑ per step, adaptation gains (eq:theta1, eq:thetan)
+    iota_gamma: float = 0.1  # ι_γ, adaptation gain (eq:gamma1)
+    epsilon_rate: float = 0.3  # 1/s, ε(t) = ε_min + (1 − ε_min) e^{−a t}
     epsilon_floor: float = 1e-3  # 0: the paper's pure exponential (chatters once ε is tiny)
     g2_lower: float = 0.75  # lower bound of g₂ = (B J⁻¹ J0 B⁻¹)_ii; covers inertia_scale ≥ 0.75
     state_unit_deg: float = 0.005  # the chains see x̃ = x / unit (s = 1/unit): ρ̃_T = 1 keeps the Young terms O(1)
     r_decay: float = 0.5  # c̄ of the dynamic signal ṙ = −c̄ r + r_gain·x₁² + r_offset (panels as ξ)
-    r_gain: float = 1.0
-    r_offset: float = 1e-3
+    r_gain: float = 1.0  # 1/(s rad²), Ῡ(x₁) = r_gain·x₁²
+    r_offset: float = 1e-3  # 1/s, d
     psi_r_weight: float = 1.0  # ψ̂₂₂(r) = psi_r_weight·r
 
 
@@ -565,6 +565,12 @@ def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
         rec.event(t[-1], f"run finished: status {out.status} ({out.message})", level)
 
 
-SLEW = dataclasses.replace(SLEW, record=record_attitude)
-SLEW3D = dataclasses.replace(SLEW3D, record=record_attitude)
-TRACK = dataclasses.replace(TRACK, record=record_attitude)
+def select_attitude_controller(name: str) -> list[str]:
+    return [f'controller.kind="{name}"']
+
+
+_ATTITUDE = dict(record=record_attitude, controllers=("pptc", "mrp-feedback"),
+                 select_controller=select_attitude_controller)
+SLEW = dataclasses.replace(SLEW, **_ATTITUDE)
+SLEW3D = dataclasses.replace(SLEW3D, **_ATTITUDE)
+TRACK = dataclasses.replace(TRACK, **_ATTITUDE)

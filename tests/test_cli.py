@@ -17,7 +17,8 @@ def run(*args, timeout=120):
     return subprocess.run(PPTC + list(args), capture_output=True, text=True, timeout=timeout, env=env)
 
 
-@pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["list", "--help"]])
+@pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["list", "--help"], ["compare", "--help"],
+                                  ["paper", "--help"], ["show", "--help"], ["view", "--help"], ["config", "--help"]])
 def test_help(args):
     p = run(*args)
     assert p.returncode == 0 and "usage: pptc" in p.stdout
@@ -131,3 +132,117 @@ def test_recording_of_example1_holds_the_run(tmp_path):
     events = text_logs(rrd)
     assert any("prescribed time T = 0.5 s reached" in e for _, e in events)
     assert any(t_ == 10.0 and "status completed" in e for t_, e in events)
+
+
+@pytest.mark.parametrize("name", ["paper-ex1", "slew", "slew3d", "track", "open-loop"])
+def test_scenario_config_files_are_complete_and_current(name):
+    """scenarios/configs/NAME.toml holds every parameter with a comment and equals the defaults."""
+    from scenarios.cli import CONFIG_DIR, scenario_config_header
+    from scenarios.config import load_toml, to_toml
+    from scenarios.registry import get_scenario
+
+    sc = get_scenario(name)
+    path = CONFIG_DIR / f"{name}.toml"
+    text = path.read_text()
+    assert load_toml(sc.config_type, path) == sc.config_type()
+    assert text == to_toml(sc.config_type(), header=scenario_config_header(sc), comments=True), (
+        f"{path} is stale: regenerate it with `pptc config {name} > {path}`")
+    for line in text.splitlines():
+        if "=" in line and not line.startswith(("#", "[")):
+            assert "#" in line, f"{path}: no comment on {line!r}"
+
+
+def test_config_file_errors_name_the_key_and_the_file(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("t_final = 60.0\n[controller]\nkindd = \"pptc\"\n")
+    p = run("run", "slew", "--config", str(bad), "--out", str(tmp_path / "o"))
+    assert p.returncode == 2 and str(bad) in p.stderr and "unknown key controller.kindd" in p.stderr
+    bad.write_text("[controller]\nT = \"thirty\"\n")
+    p = run("run", "slew", "--config", str(bad), "--out", str(tmp_path / "o"))
+    assert p.returncode == 2 and "controller.T = 'thirty' must be a number" in p.stderr
+    bad.write_text("[control]\nperiod = 0.5\n")
+    p = run("run", "slew", "--config", str(bad), "--out", str(tmp_path / "o"))
+    assert p.returncode == 2 and "control.period must be in [0.001, 0.1] s, got 0.5" in p.stderr
+    assert not (tmp_path / "o").exists()  # nothing run
+
+
+def test_controller_option_and_show(tmp_path):
+    p = run("run", "slew", "--controller", "mrp-feedback", "--out", str(tmp_path), "--no-record",
+            "--set", "t_final=31.0", "--set", "control.period=0.05")
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["controller"] == "mrp-feedback" and s["parameters"]["controller"]["kind"] == "mrp-feedback"
+    assert p.returncode == 0, p.stderr
+    shown = run("show", str(tmp_path))
+    assert shown.returncode == 0 and "mrp-feedback" in shown.stdout and "status: completed" in shown.stdout
+    p = run("run", "slew", "--controller", "bang-bang", "--out", str(tmp_path / "x"))
+    assert p.returncode == 2 and "allowed: pptc, mrp-feedback" in p.stderr
+
+
+def test_show_and_view_errors(tmp_path):
+    assert run("show", str(tmp_path)).returncode == 2
+    p = run("view", str(tmp_path))
+    assert p.returncode == 2 and "no recording" in p.stderr
+
+
+def test_view_without_display_says_how_to_serve(tmp_path):
+    (tmp_path / "recording.rrd").write_bytes(b"")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    p = subprocess.run([*PPTC, "view", str(tmp_path)], capture_output=True, text=True, timeout=60, env=env)
+    assert p.returncode == 1 and "--serve-web" in p.stderr
+
+
+def test_compare_writes_one_table(tmp_path):
+    p = run("compare", "slew", "--out", str(tmp_path), "--no-record", "--set", "t_final=31.0",
+            "--set", "control.period=0.05")
+    assert p.returncode == 0, p.stderr
+    c = json.loads((tmp_path / "comparison.json").read_text())
+    assert set(c["metrics"]) == {"pptc", "mrp-feedback"}
+    assert "pptc" in p.stdout and "mrp-feedback" in p.stdout
+    for name in ("pptc", "mrp-feedback"):
+        assert (tmp_path / name / "timeseries.npz").exists()
+
+
+def test_make_run_job_writes_summary_trajectories_and_recording(tmp_path):
+    p = run("run", "slew", "--out", str(tmp_path), "--set", "t_final=31.0", "--set", "control.period=0.02")
+    assert p.returncode == 0, p.stderr
+    assert "recording:" in p.stdout and "pptc view" in p.stdout
+    s = json.loads((tmp_path / "summary.json").read_text())
+    m = s["metrics"]
+    for k in ("pointing_error_at_T_deg", "max_pointing_error_after_T_deg", "time_below_1deg_s", "time_below_0p1deg_s",
+              "funnel_margin_min", "funnel_breached", "peak_torque_Nm", "torque_energy", "torque_total_variation",
+              "peak_panel_deflection_rad", "residual_vibration_rad"):
+        assert k in m
+    ts = np.load(tmp_path / "timeseries.npz")
+    for k in ("t", "sigma_BN", "sigma_RN", "omega_BN_B", "torque_B", "e", "rho", "panel_angle"):
+        assert k in ts.files
+    assert ts["e"].shape == ts["rho"].shape == (ts["t"].size, 3)
+    assert np.max(np.abs(ts["torque_B"])) == pytest.approx(m["peak_torque_Nm"]) and m["peak_torque_Nm"] <= 40.0
+    assert (tmp_path / "recording.rrd").stat().st_size > 10_000
+    assert s["sim_time_s"] == 31.0 and s["wall_time_s"] > 0
+
+
+def test_sigint_leaves_a_readable_folder(tmp_path):
+    import signal
+    import time
+
+    args = ["run", "slew", "--out", str(tmp_path), "--set", "t_final=200.0", "--set", "control.period=0.001"]
+    proc = subprocess.Popen([*PPTC, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline:  # wait until the run has started
+        try:
+            if json.loads((tmp_path / "summary.json").read_text())["status"] == "running":
+                break
+        except (FileNotFoundError, json.JSONDecodeError):
+            pass
+        time.sleep(0.1)
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "interrupted" and "interrupted" in s["message"]
+    ts = np.load(tmp_path / "timeseries.npz")
+    assert 0 < ts["t"][-1] < 200.0 and np.all(np.isfinite(ts["sigma_BN"]))
+    from tests.rrd import entity_paths
+
+    assert "/att/err/x/e" in entity_paths(tmp_path / "recording.rrd")
