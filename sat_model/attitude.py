@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "cross",
     "dcm_to_mrp",
     "dcm_to_quat",
     "mrp_add",
@@ -56,6 +57,13 @@ def _vec(x: ArrayLike, n: int, name: str) -> Array:
 
 def _dot(a: Array, b: Array) -> Array:
     return np.einsum("...i,...i->...", a, b)
+
+
+def cross(a: Array, b: Array) -> Array:
+    """a × b over the last axis (faster than ``np.cross`` for small arrays; broadcasts leading axes)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def skew(v: ArrayLike) -> Array:
@@ -93,7 +101,7 @@ def quat_multiply(p: ArrayLike, q: ArrayLike) -> Array:
     p0, pv = p[..., :1], p[..., 1:]
     q0, qv = q[..., :1], q[..., 1:]
     s = p0 * q0 - _dot(pv, qv)[..., None]
-    v = p0 * qv + q0 * pv + np.cross(pv, qv)
+    v = p0 * qv + q0 * pv + cross(pv, qv)
     return np.concatenate([s, v], axis=-1)
 
 
@@ -239,7 +247,7 @@ def _mrp_compose(s1: Array, s2: Array) -> Array:
         n2 = _dot(s1, s1)[..., None]
         s1 = np.where(bad[..., None], -s1 / np.where(n2 > 0.0, n2, 1.0), s1)
         den = 1.0 + _dot(s1, s1) * _dot(s2, s2) - 2.0 * _dot(s1, s2)
-    num = (1.0 - _dot(s1, s1))[..., None] * s2 + (1.0 - _dot(s2, s2))[..., None] * s1 - 2.0 * np.cross(s2, s1)
+    num = (1.0 - _dot(s1, s1))[..., None] * s2 + (1.0 - _dot(s2, s2))[..., None] * s1 - 2.0 * cross(s2, s1)
     return mrp_switch(num / den[..., None])
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import pptc
-from sat_model.attitude import dcm_to_mrp, mrp_b_matrix, mrp_error, mrp_to_dcm, skew
+from sat_model.attitude import cross, dcm_to_mrp, mrp_b_matrix, mrp_error, mrp_to_dcm, skew
 from sat_model.params import SatelliteParams
 
 __all__ = [
@@ -132,7 +132,7 @@ class GroundScan:
         return AttitudeReference(
             sigma_RN=dcm_to_mrp(My @ _rot_z(ps)),
             omega_RN_R=w_z + dth * y,
-            domega_RN_R=My @ (ddps * z) - np.cross(dth * y, w_z) + ddth * y,
+            domega_RN_R=My @ (ddps * z) - cross(dth * y, w_z) + ddth * y,
         )
 
 
@@ -149,29 +149,39 @@ class AttitudeError:
 
 
 def attitude_error(sigma_BN: np.ndarray, omega_BN_B: np.ndarray, ref: AttitudeReference) -> AttitudeError:
-    """sigma_BR = sigma_BN ⊖ sigma_RN (MRP subtraction, switched to the short set |σ| ≤ 1)."""
+    """sigma_BR = sigma_BN ⊖ sigma_RN (MRP subtraction, switched to the short set |σ| ≤ 1).
+
+    Vectorised: ``sigma_BN`` and ``omega_BN_B`` may have a leading batch axis (N, 3).
+    """
     sigma_BR = mrp_error(sigma_BN, ref.sigma_RN)
     dcm_BR = mrp_to_dcm(sigma_BR)
-    omega_RN_B = dcm_BR @ ref.omega_RN_R
+    omega_RN_B = np.einsum("...ij,j->...i", dcm_BR, ref.omega_RN_R)
     return AttitudeError(sigma_BR=sigma_BR, omega_BR_B=omega_BN_B - omega_RN_B, omega_RN_B=omega_RN_B,
-                         domega_RN_B=dcm_BR @ ref.domega_RN_R, dcm_BR=dcm_BR)
+                         domega_RN_B=np.einsum("...ij,j->...i", dcm_BR, ref.domega_RN_R), dcm_BR=dcm_BR)
 
 
 def chain_states(err: AttitudeError) -> np.ndarray:
-    """(3, 2): x₁ = 4σ_BR, x₂ = B(σ_BR) ω_BR_B = ẋ₁ for each body axis."""
+    """(..., 3, 2): x₁ = 4σ_BR, x₂ = B(σ_BR) ω_BR_B = ẋ₁ for each body axis."""
     B = mrp_b_matrix(err.sigma_BR)
-    return np.column_stack([4.0 * err.sigma_BR, B @ err.omega_BR_B])
+    return np.stack([4.0 * err.sigma_BR, np.einsum("...ij,...j->...i", B, err.omega_BR_B)], axis=-1)
+
+
+def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., :, None] * b[..., None, :]
 
 
 def torque_from_acceleration(u: np.ndarray, err: AttitudeError, omega_BN_B: np.ndarray, J0: np.ndarray) -> np.ndarray:
-    """τ that gives ẍ₁ = u for the rigid body with inertia J0 (the inverse of the mapping above)."""
+    """τ that gives ẍ₁ = u for the rigid body with inertia J0 (the inverse of the mapping above); batched."""
     s, w = err.sigma_BR, err.omega_BR_B
     B = mrp_b_matrix(s)
-    ds = 0.25 * B @ w
-    dB = -2.0 * (s @ ds) * np.eye(3) + 2.0 * skew(ds) + 2.0 * (np.outer(ds, s) + np.outer(s, ds))
-    domega_BR = np.linalg.solve(B, u - dB @ w)
-    domega_BN = domega_BR + err.domega_RN_B - np.cross(w, err.omega_RN_B)
-    return J0 @ domega_BN + np.cross(omega_BN_B, J0 @ omega_BN_B)
+    ds = 0.25 * np.einsum("...ij,...j->...i", B, w)
+    dB = (-2.0 * np.sum(s * ds, axis=-1)[..., None, None] * np.eye(3) + 2.0 * skew(ds)
+          + 2.0 * (_outer(ds, s) + _outer(s, ds)))
+    rhs = u - np.einsum("...ij,...j->...i", dB, w)
+    domega_BR = np.linalg.solve(B, rhs[..., None])[..., 0]
+    domega_BN = domega_BR + err.domega_RN_B - cross(w, err.omega_RN_B)
+    J0w = np.einsum("...ij,...j->...i", J0, omega_BN_B)
+    return np.einsum("...ij,...j->...i", J0, domega_BN) + cross(omega_BN_B, J0w)
 
 
 def locked_inertia_B(params: SatelliteParams) -> np.ndarray:
@@ -200,18 +210,19 @@ def locked_inertia_B(params: SatelliteParams) -> np.ndarray:
 class MRPFeedback:
     """MRP feedback as flown (Schaub & Junkins, Analytical Mechanics of Space Systems, §8.4):
 
-    τ = −K σ_BR − P ω_BR_B + J0(ω̇_RN_B − ω_BN × ω_RN_B) + ω_BN × J0 ω_BN.
+    τ = −K σ_BR − P ω_BR_B + J0(ω̇_RN_B − ω_BN × ω_RN_B) + ω_BN × J0 ω_BN   (batched over a leading axis).
     """
 
     K: float  # N m
     P: float  # N m s
-    J0: np.ndarray
+    J0: np.ndarray  # (3, 3) or (N, 3, 3)
 
     def torque(self, t: float, sigma_BN, omega_BN_B, ref: AttitudeReference) -> tuple[np.ndarray, AttitudeError]:
         err = attitude_error(sigma_BN, omega_BN_B, ref)
         J0 = self.J0
-        tau = (-self.K * err.sigma_BR - self.P * err.omega_BR_B
-               + J0 @ (err.domega_RN_B - np.cross(omega_BN_B, err.omega_RN_B)) + np.cross(omega_BN_B, J0 @ omega_BN_B))
+        ff = err.domega_RN_B - cross(omega_BN_B, err.omega_RN_B)
+        tau = (-self.K * err.sigma_BR - self.P * err.omega_BR_B + np.einsum("...ij,...j->...i", J0, ff)
+               + cross(omega_BN_B, np.einsum("...ij,...j->...i", J0, omega_BN_B)))
         return tau, err
 
 
@@ -245,10 +256,16 @@ class PPTCAttitudeGains:
 
 
 class PPTCAttitude:
-    """The proposed controller on three attitude chains, sampled at ``period`` (zero-order hold)."""
+    """The proposed controller on three attitude chains per satellite, for N satellites at once.
+
+    The chains of satellite k are rows 3k, 3k+1, 3k+2 of the controller (m = 3N). It is sampled at the
+    control period with a zero-order hold (``PPTCController.advance``).
+    """
 
     def __init__(self, gains: PPTCAttitudeGains, J0: np.ndarray):
-        self.gains, self.J0 = gains, np.asarray(J0, dtype=float)
+        self.gains = gains
+        self.J0 = np.asarray(J0, dtype=float)
+        self.n_sat = 1 if self.J0.ndim == 2 else self.J0.shape[0]
         g = gains
         w = g.psi_r_weight
         chain = pptc.StrictFeedbackChain(
@@ -265,22 +282,25 @@ class PPTCAttitude:
             upsilon_rho=g.upsilon_rho, epsilon=g.epsilon(), varsigma_z=g.varsigma_z, varsigma_omega=g.varsigma_omega,
             iota_theta=g.iota_theta, iota_gamma=g.iota_gamma, state_scale=g.state_scale,
         )
+        m = 3 * self.n_sat
         # The chains regulate the error itself: y_d = 0 on every axis.
-        self.ctrl = pptc.PPTCController(chain, design, pptc.ConstantReference((0.0, 0.0, 0.0)), n_chains=3)
+        self.ctrl = pptc.PPTCController(chain, design, pptc.ConstantReference((0.0,) * m), n_chains=m)
         self.state: np.ndarray | None = None
         self.last: pptc.ControllerSignals | None = None
 
+    def _x(self, err: AttitudeError) -> np.ndarray:
+        return chain_states(err).reshape(3 * self.n_sat, 2)
+
     def reset(self, t0: float, sigma_BN, omega_BN_B, ref: AttitudeReference) -> None:
-        err = attitude_error(sigma_BN, omega_BN_B, ref)
-        self.state = self.ctrl.initial_state(t0, chain_states(err))
+        self.state = self.ctrl.initial_state(t0, self._x(attitude_error(sigma_BN, omega_BN_B, ref)))
 
     def torque(self, t: float, sigma_BN, omega_BN_B, ref: AttitudeReference, dt: float):
         """Torque command at t, and advance the controller state over [t, t + dt] with the measurement held."""
         err = attitude_error(sigma_BN, omega_BN_B, ref)
-        x = chain_states(err)
-        self.state, sig = self.ctrl.advance(t, self.state, x, dt)
+        self.state, sig = self.ctrl.advance(t, self.state, self._x(err), dt)
         self.last = sig
-        return torque_from_acceleration(sig.u, err, omega_BN_B, self.J0), err, sig
+        u = sig.u.reshape(np.shape(err.sigma_BR))
+        return torque_from_acceleration(u, err, omega_BN_B, self.J0), err, sig
 
 
 def _no_regressor(xbar: np.ndarray, t: float) -> np.ndarray:

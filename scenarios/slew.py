@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -19,7 +20,7 @@ import numpy as np
 from sat_model.attitude import mrp_error, principal_angle
 from sat_model.mjcf import PhysicsOptions
 from sat_model.params import Gyro, IdealTorque, SatelliteParams, StarTracker
-from sat_model.satellite import Satellite, SimulationDiverged
+from sat_model.satellite import SatelliteBatch, SimulationDiverged
 from scenarios.attitude_control import (
     GroundScan,
     MRPFeedback,
@@ -213,108 +214,158 @@ def build_reference(r: ReferenceConfig):
 def run_attitude(cfg: SlewConfig, ctx: RunContext) -> RunOutput:
     """Run one attitude maneuver; returns metrics and time series (SI units)."""
     params = spacecraft_params(cfg, ctx.seed)
-    sat = Satellite(params, options=PhysicsOptions(integrator=cfg.physics.integrator, timestep=cfg.physics.timestep))
-    J_locked = locked_inertia_B(params)
-    J0 = J_locked @ np.diag(cfg.uncertainty.inertia_scale)
+    return run_attitude_batch(cfg, [params], np.array([cfg.uncertainty.inertia_scale]), ctx)[0]
+
+
+class _Timer:
+    """Wall time per phase of the loop (µs per control step are reported in the metrics)."""
+
+    def __init__(self):
+        self.total = {"sense_control": 0.0, "physics": 0.0, "logging": 0.0}
+        self.t = time.perf_counter()
+
+    def lap(self, phase: str) -> None:
+        now = time.perf_counter()
+        self.total[phase] += now - self.t
+        self.t = now
+
+
+def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_scale: np.ndarray,
+                       ctx: RunContext) -> list[RunOutput]:
+    """Run the maneuver of ``cfg`` for N satellites at once (one MuJoCo model, one controller of 3N chains).
+
+    ``params[k]`` is satellite k's true spacecraft and ``inertia_scale[k]`` the factors of its nominal
+    J0 = J_locked,k · diag(inertia_scale[k]). A satellite whose funnel breaks (or whose command goes
+    non-finite) keeps its data up to that step and gets zero torque from then on; the others go on.
+    Results equal N separate runs with the same parameters (the batch shares nothing but arrays).
+    """
+    n_sat = len(params)
+    batch = SatelliteBatch(params, options=PhysicsOptions(integrator=cfg.physics.integrator,
+                                                          timestep=cfg.physics.timestep))
+    J0 = np.stack([locked_inertia_B(p) @ np.diag(sc) for p, sc in zip(params, inertia_scale, strict=True)])
     ref_fn = build_reference(cfg.reference)
     # pointing error: to the final target of a slew; to the moving reference when tracking
     target = None
     if cfg.reference.profile != "scan":
         target = StepReference(axis=ref_fn.axis, angle=ref_fn.angle)(0.0).sigma_RN
     c = cfg.controller
-    gains = pptc_gains(c)
-    # the pptc funnel, also the yardstick of the baselines (their margin is reported against it)
-    pp = PPTCAttitude(gains, J0)
-    funnel = pp.ctrl.design.funnel
+    pp = PPTCAttitude(pptc_gains(c), J0)
+    funnel = pp.ctrl.design.funnel  # the pptc funnel, also the yardstick of the baselines
     mrp = MRPFeedback(K=c.K, P=c.P, J0=J0) if c.kind == "mrp-feedback" else None
 
-    sat.reset()
+    batch.reset()
     dt = cfg.control.period
     n_sub = round(dt / cfg.physics.timestep)
-    n_steps = round(cfg.t_final / dt)
-    N = n_steps + 1
-    log = {
-        "t": np.full(N, np.nan), "sigma_BN": np.full((N, 3), np.nan), "sigma_RN": np.full((N, 3), np.nan),
-        "omega_BN_B": np.full((N, 3), np.nan), "omega_RN_B": np.full((N, 3), np.nan),
-        "torque_B": np.full((N, 3), np.nan), "torque_cmd_B": np.full((N, 3), np.nan),
-        "e": np.full((N, 3), np.nan), "rho": np.full((N, 3), np.nan), "sigma_BR": np.full((N, 3), np.nan),
-        "panel_angle": np.full((N, sat.n_panels), np.nan), "panel_rate": np.full((N, sat.n_panels), np.nan),
-        "pointing_error_deg": np.full(N, np.nan), "q_BN": np.full((N, 4), np.nan),
-    }
-    if c.kind == "pptc":
-        log.update({"z": np.full((N, 3, 2), np.nan), "omega": np.full((N, 3, 1), np.nan),
-                    "theta_hat": np.full((N, 3, 2), np.nan), "gamma_hat": np.full((N, 3, 1), np.nan),
-                    "r": np.full((N, 3), np.nan), "u": np.full((N, 3), np.nan), "sigma1": np.full(N, np.nan),
-                    "sigma2": np.full(N, np.nan)})
-    status, message = "completed", ""
+    N = round(cfg.t_final / dt) + 1
+    P = batch.n_panels
+
+    def arr(*shape):
+        return np.full((n_sat, N, *shape), np.nan)
+
+    log = {"t": np.full(N, np.nan), "sigma_BN": arr(3), "sigma_RN": np.full((N, 3), np.nan), "omega_BN_B": arr(3),
+           "omega_RN_B": arr(3), "torque_B": arr(3), "torque_cmd_B": arr(3), "e": arr(3),
+           "rho": np.full((N, 3), np.nan), "sigma_BR": arr(3), "panel_angle": arr(P), "panel_rate": arr(P),
+           "pointing_error_deg": arr(), "q_BN": arr(4)}
+    if mrp is None:
+        log.update({"z": arr(3, 2), "omega": arr(3, 1), "theta_hat": arr(3, 2), "gamma_hat": arr(3, 1),
+                    "r": arr(3), "u": arr(3), "sigma1": np.full(N, np.nan), "sigma2": np.full(N, np.nan)})
+    status = ["completed"] * n_sat
+    message = [""] * n_sat
+    stop = np.full(n_sat, N)  # samples kept per satellite
+    alive = np.ones(n_sat, dtype=bool)
     limit = cfg.actuator.torque_limit
     k_last = -1
+    timer = _Timer()
     try:
         for k in range(N):
             t = k * dt
-            meas = sat.read_sensors()
+            meas = batch.read_sensors()
             sigma_meas, omega_meas = meas.sigma_BN, meas.omega_BN_B
             ref = ref_fn(t)
-            if k == 0 and mrp is None:
-                pp.reset(t, sigma_meas, omega_meas, ref)
             if mrp is None:
+                if k == 0:
+                    pp.reset(t, sigma_meas, omega_meas, ref)
                 tau, err, sig = pp.torque(t, sigma_meas, omega_meas, ref, dt)
             else:
                 tau, err = mrp.torque(t, sigma_meas, omega_meas, ref)
-            tau_applied = np.clip(tau, -limit, limit)
-            sat.set_torque(tau_applied)
+            tau_applied = np.where(alive[:, None] & np.isfinite(tau), np.clip(tau, -limit, limit), 0.0)
+            batch.set_torque(tau_applied)
+            timer.lap("sense_control")
             # log the true state (the sensors may be noisy)
-            sigma_BN = sat.sigma_BN
+            sigma_BN = batch.sigma_BN
             sigma_BR_true = mrp_error(sigma_BN, ref.sigma_RN)
             log["t"][k] = t
-            log["sigma_BN"][k] = sigma_BN
-            log["q_BN"][k] = sat.q_BN
+            log["sigma_BN"][:, k] = sigma_BN
+            log["q_BN"][:, k] = batch.q_BN
             log["sigma_RN"][k] = ref.sigma_RN
-            log["omega_BN_B"][k] = sat.omega_BN_B
-            log["omega_RN_B"][k] = err.omega_RN_B
-            log["torque_B"][k] = tau_applied
-            log["torque_cmd_B"][k] = tau
-            log["sigma_BR"][k] = sigma_BR_true
-            log["e"][k] = 4.0 * sigma_BR_true
-            log["rho"][k] = funnel.value(t)
-            log["panel_angle"][k] = sat.panel_angle
-            log["panel_rate"][k] = sat.panel_rate
-            log["pointing_error_deg"][k] = principal_angle(
+            log["omega_BN_B"][:, k] = batch.omega_BN_B
+            log["omega_RN_B"][:, k] = err.omega_RN_B
+            log["torque_B"][:, k] = tau_applied
+            log["torque_cmd_B"][:, k] = tau
+            log["sigma_BR"][:, k] = sigma_BR_true
+            e = 4.0 * sigma_BR_true
+            log["e"][:, k] = e
+            rho = funnel.value(t)
+            log["rho"][k] = rho
+            log["panel_angle"][:, k] = batch.panel_angle
+            log["panel_rate"][:, k] = batch.panel_rate
+            log["pointing_error_deg"][:, k] = principal_angle(
                 sigma_BR_true if target is None else mrp_error(sigma_BN, target)) / DEG
             if mrp is None:
-                _a_c, th, ga, r = pp.ctrl.layout.unpack(pp.state)
-                log["z"][k], log["omega"][k], log["u"][k] = sig.z, sig.omega, sig.u
-                log["theta_hat"][k], log["gamma_hat"][k], log["r"][k] = th, ga, r[:, 0]
+                _, th, ga, r = pp.ctrl.layout.unpack(pp.state)
+                log["z"][:, k] = sig.z.reshape(n_sat, 3, 2)
+                log["omega"][:, k] = sig.omega.reshape(n_sat, 3, 1)
+                log["u"][:, k] = sig.u.reshape(n_sat, 3)
+                log["theta_hat"][:, k] = th.reshape(n_sat, 3, 2)
+                log["gamma_hat"][:, k] = ga.reshape(n_sat, 3, 1)
+                log["r"][:, k] = r[:, 0].reshape(n_sat, 3)
                 log["sigma1"][k], log["sigma2"][k] = sig.sigma1, sig.sigma2
             k_last = k
-            if mrp is None and np.any(np.abs(log["e"][k]) >= log["rho"][k]):
-                i = int(np.argmax(np.abs(log["e"][k]) / log["rho"][k]))
-                status = "funnel_breached"
-                message = (f"funnel breached at t = {t:.6g} s on axis {'xyz'[i]}:"
-                           f" |e| = {abs(log['e'][k, i]) / DEG:.5g}°"
-                           f" >= rho = {log['rho'][k, i] / DEG:.5g}°")
-                break
-            if not np.all(np.isfinite(tau)):
-                status, message = "non_finite", f"non-finite torque command at t = {t:.6g} s"
+            ratio = np.abs(e) / rho
+            for j in np.flatnonzero(alive & (np.any(ratio >= 1.0, axis=1) | ~np.all(np.isfinite(tau), axis=1))):
+                alive[j] = False
+                stop[j] = k + 1
+                if np.all(np.isfinite(tau[j])):
+                    i = int(np.argmax(ratio[j]))
+                    status[j] = "funnel_breached"
+                    message[j] = (f"funnel breached at t = {t:.6g} s on axis {'xyz'[i]}:"
+                                  f" |e| = {abs(e[j, i]) / DEG:.5g}° >= rho = {rho / DEG:.5g}°")
+                else:
+                    status[j], message[j] = "non_finite", f"non-finite torque command at t = {t:.6g} s"
+            timer.lap("logging")
+            if not alive.any():
                 break
             if k < N - 1:
-                sat.step(n_sub)
+                batch.step(n_sub)
+            timer.lap("physics")
             if ctx.progress is not None and k % 100 == 0:
                 ctx.progress(t, cfg.t_final)
     except KeyboardInterrupt:
-        status, message = "interrupted", f"interrupted by the user at t = {log['t'][max(k_last, 0)]:.6g} s"
+        for j in np.flatnonzero(alive):
+            status[j] = "interrupted"
+            message[j] = f"interrupted by the user at t = {log['t'][max(k_last, 0)]:.6g} s"
     except SimulationDiverged as exc:
-        status, message = "non_finite", f"physics diverged: {exc}"
-    keep = k_last + 1
-    series = {name: arr[:keep] for name, arr in log.items()}
-    metrics = attitude_metrics(series, cfg, status)
-    if status == "completed":
-        missed = [name for name, tgt in metrics["targets"].items() if not tgt["met"]]
-        message = "completed: all targets met" if not missed else f"completed; targets missed: {', '.join(missed)}"
-        if missed and c.kind == "pptc":
-            status = "target_missed"
-    return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
-                     table=attitude_table({c.kind: metrics}), extra={"config": cfg, "params": params})
+        for j in np.flatnonzero(alive):
+            status[j], message[j] = "non_finite", f"physics diverged: {exc}"
+    steps = max(k_last + 1, 1)
+    timing = {f"{name}_us_per_step": 1e6 * v / steps for name, v in timer.total.items()}
+    timing["satellites"] = n_sat
+    outputs = []
+    for j in range(n_sat):
+        keep = min(int(stop[j]), k_last + 1)
+        series = {name: (a[:keep] if a.shape[0] == N else a[j, :keep]) for name, a in log.items()}
+        metrics = attitude_metrics(series, cfg, status[j])
+        metrics["timing"] = timing
+        st, msg = status[j], message[j]
+        if st == "completed":
+            missed = [name for name, tgt in metrics["targets"].items() if not tgt["met"]]
+            msg = "completed: all targets met" if not missed else f"completed; targets missed: {', '.join(missed)}"
+            if missed and c.kind == "pptc":
+                st = "target_missed"
+        outputs.append(RunOutput(status=st, message=msg, metrics=metrics, timeseries=series,
+                                 table=attitude_table({c.kind: metrics}),
+                                 extra={"config": cfg, "params": params[j]}))
+    return outputs
 
 
 def first_time_below(t: np.ndarray, err: np.ndarray, level: float) -> float | None:

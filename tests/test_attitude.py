@@ -113,7 +113,8 @@ def test_slew_is_deterministic(slew_short):
     again = run_attitude(cfg, RunContext(quiet=True, seed=1))
     for k in ("sigma_BN", "torque_B", "e"):
         assert np.array_equal(out.timeseries[k], again.timeseries[k])
-    assert json.dumps(out.metrics) == json.dumps(again.metrics)
+    strip = lambda m: {k: v for k, v in m.items() if k != "timing"}  # noqa: E731 (wall-clock timing differs)
+    assert json.dumps(strip(out.metrics)) == json.dumps(strip(again.metrics))
 
 
 def test_sensor_noise_is_seeded():
