@@ -378,6 +378,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("dir", help="run folder")
     sp.set_defaults(func=cmd_view)
 
+    from scenarios import montecarlo  # the campaign subcommand lives with the campaign code
+
+    montecarlo.add_parser(sub)
+
     sp = sub.add_parser("config", help="print a scenario's full config file with comments",
                         description="Print every parameter of a scenario with its default and unit, as TOML.")
     sp.add_argument("name", help="scenario name")
