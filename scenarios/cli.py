@@ -225,7 +225,9 @@ def cmd_compare(args) -> int:
         s = execute(scenario, cfg, out / name, seed=args.seed, record=not args.no_record, spawn=False,
                     quiet=True)
         rows[name], statuses[name] = s["metrics"], s["status"]
-        if s["status"] in ("interrupted", "bad_input"):
+        if not args.quiet and s["status"] != "completed":
+            print(f"  {name}: {s['status']} ({s['message']})", flush=True)
+        if s["status"] == "interrupted":
             break
     table = _comparison_table(scenario, rows)
     comparison = {"scenario": scenario.name, "seed": args.seed, "status": statuses, "metrics": rows,
@@ -244,8 +246,10 @@ def _comparison_table(scenario: Scenario, rows: dict) -> str:
         from scenarios.slew import attitude_table
     except ImportError:  # pragma: no cover
         attitude_table = None
-    if attitude_table is not None and all("pointing_error_at_T_deg" in m for m in rows.values()):
-        return attitude_table(rows)
+    done = {k: m for k, m in rows.items() if "pointing_error_at_T_deg" in m}
+    if attitude_table is not None and done:
+        skipped = [k for k in rows if k not in done]
+        return attitude_table(done) + "".join(f"\n{k:<14} (no metrics: the run did not start)" for k in skipped)
     return json.dumps(jsonable(rows), indent=1)
 
 

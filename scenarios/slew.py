@@ -321,8 +321,10 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
                 log["r"][:, k] = r[:, 0].reshape(n_sat, 3)
                 log["sigma1"][k], log["sigma2"][k] = sig.sigma1, sig.sigma2
             k_last = k
-            ratio = np.abs(e) / rho
-            for j in np.flatnonzero(alive & (np.any(ratio >= 1.0, axis=1) | ~np.all(np.isfinite(tau), axis=1))):
+            # The funnel stops a pptc run; for the baselines it is only the yardstick of funnel_margin_min.
+            breach = np.any(np.abs(e) >= rho, axis=1) if mrp is None else np.zeros(n_sat, dtype=bool)
+            for j in np.flatnonzero(alive & (breach | ~np.all(np.isfinite(tau), axis=1))):
+                ratio = np.abs(e) / rho
                 alive[j] = False
                 stop[j] = k + 1
                 if np.all(np.isfinite(tau[j])):
