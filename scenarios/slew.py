@@ -17,7 +17,7 @@ from typing import Literal
 
 import numpy as np
 
-from sat_model.attitude import mrp_error, principal_angle
+from sat_model.attitude import mrp_error, principal_angle, quat_to_mrp
 from sat_model.mjcf import PhysicsOptions
 from sat_model.params import Gyro, IdealTorque, SatelliteParams, StarTracker
 from sat_model.satellite import SatelliteBatch, SimulationDiverged
@@ -291,12 +291,11 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
             tau_applied = np.where(alive[:, None] & np.isfinite(tau), np.clip(tau, -limit, limit), 0.0)
             batch.set_torque(tau_applied)
             timer.lap("sense_control")
-            # log the true state (the sensors may be noisy)
-            sigma_BN = batch.sigma_BN
-            sigma_BR_true = mrp_error(sigma_BN, ref.sigma_RN)
+            # log the true state (the sensors may be noisy); derived series are computed after the loop
+            q_BN = batch.q_BN
+            sigma_BR_true = mrp_error(quat_to_mrp(q_BN), ref.sigma_RN)
             log["t"][k] = t
-            log["sigma_BN"][:, k] = sigma_BN
-            log["q_BN"][:, k] = batch.q_BN
+            log["q_BN"][:, k] = q_BN
             log["sigma_RN"][k] = ref.sigma_RN
             log["omega_BN_B"][:, k] = batch.omega_BN_B
             log["omega_RN_B"][:, k] = err.omega_RN_B
@@ -309,8 +308,6 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
             log["rho"][k] = rho
             log["panel_angle"][:, k] = batch.panel_angle
             log["panel_rate"][:, k] = batch.panel_rate
-            log["pointing_error_deg"][:, k] = principal_angle(
-                sigma_BR_true if target is None else mrp_error(sigma_BN, target)) / DEG
             if mrp is None:
                 _, th, ga, r = pp.ctrl.layout.unpack(pp.state)
                 log["z"][:, k] = sig.z.reshape(n_sat, 3, 2)
@@ -349,6 +346,10 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
     except SimulationDiverged as exc:
         for j in np.flatnonzero(alive):
             status[j], message[j] = "non_finite", f"physics diverged: {exc}"
+    kept = slice(0, k_last + 1)
+    log["sigma_BN"][:, kept] = quat_to_mrp(log["q_BN"][:, kept])
+    log["pointing_error_deg"][:, kept] = principal_angle(
+        log["sigma_BR"][:, kept] if target is None else mrp_error(log["sigma_BN"][:, kept], target)) / DEG
     steps = max(k_last + 1, 1)
     timing = {f"{name}_us_per_step": 1e6 * v / steps for name, v in timer.total.items()}
     timing["satellites"] = n_sat
