@@ -265,7 +265,7 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
     log = {"t": np.full(N, np.nan), "sigma_BN": arr(3), "sigma_RN": np.full((N, 3), np.nan), "omega_BN_B": arr(3),
            "omega_RN_B": arr(3), "torque_B": arr(3), "torque_cmd_B": arr(3), "e": arr(3),
            "rho": np.full((N, 3), np.nan), "sigma_BR": arr(3), "panel_angle": arr(P), "panel_rate": arr(P),
-           "pointing_error_deg": arr(), "q_BN": arr(4)}
+           "pointing_error_deg": arr(), "q_BN": arr(4), "wheel_speed": arr(batch.n_wheels)}
     if mrp is None:
         log.update({"z": arr(3, 2), "omega": arr(3, 1), "theta_hat": arr(3, 2), "gamma_hat": arr(3, 1),
                     "r": arr(3), "u": arr(3), "sigma1": np.full(N, np.nan), "sigma2": np.full(N, np.nan)})
@@ -299,7 +299,8 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
             log["sigma_RN"][k] = ref.sigma_RN
             log["omega_BN_B"][:, k] = batch.omega_BN_B
             log["omega_RN_B"][:, k] = err.omega_RN_B
-            log["torque_B"][:, k] = tau_applied
+            log["torque_B"][:, k] = batch.torque_B  # what the actuator applies (wheels: −G u after their limits)
+            log["wheel_speed"][:, k] = batch.wheel_speed
             log["torque_cmd_B"][:, k] = tau
             log["sigma_BR"][:, k] = sigma_BR_true
             e = 4.0 * sigma_BR_true
@@ -405,6 +406,7 @@ def attitude_metrics(s: dict, cfg: SlewConfig, status: str) -> dict:
         "torque_total_variation": float(np.sum(np.abs(np.diff(tau, axis=0)))),
         "peak_panel_deflection_rad": float(np.max(np.abs(s["panel_angle"]))) if s["panel_angle"].size else 0.0,
         "residual_vibration_rad": float(np.max(np.abs(s["panel_angle"][after]))) if np.any(after) else None,
+        "peak_wheel_speed_rad_s": float(np.max(np.abs(s["wheel_speed"]))) if s["wheel_speed"].size else None,
         "sim_time_s": float(t[-1]) if t.size else 0.0,
     }
     prec = m["max_pointing_error_after_T_deg"]
@@ -525,6 +527,7 @@ def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
                 rrb.TimeSeriesView(origin="/act/torque", name="torque tau_B with limits [N m]"),
                 rrb.TimeSeriesView(origin="/att/omega", name="omega_BN_B and reference [deg/s]"),
                 rrb.TimeSeriesView(origin="/flex", name="panel angles [rad]"),
+                rrb.TimeSeriesView(origin="/act/wheels", name="wheel speeds [rad/s]"),
                 rrb.TimeSeriesView(origin="/ctrl/estimates", name="estimates theta_hat, gamma_hat, r"),
                 rrb.TimeSeriesView(origin="/ctrl/gains", name="sigma1, sigma2"),
                 rrb.TimeSeriesView(origin="/ctrl/z", name="z_i"),
@@ -587,6 +590,12 @@ def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
         rec.series("/att/omega/reference", t, s["omega_RN_B"] * deg, names=["wr_x", "wr_y", "wr_z"],
                    colors=[(255, 160, 160), (160, 255, 160), (160, 160, 255)], width=1.0)
         rec.series("/flex/panel_angle", t, s["panel_angle"], names=[p.name for p in params.panels])
+        if params.wheels:
+            rec.series("/act/wheels/speed", t, s["wheel_speed"], names=[w.name for w in params.wheels])
+            w_lim = np.array([w.speed_limit for w in params.wheels])
+            hit = np.flatnonzero(np.any(np.abs(s["wheel_speed"]) >= 0.999 * w_lim, axis=1))
+            if hit.size:
+                rec.event(t[hit[0]], "wheel speed saturation", "warn")
         if pptc_run:
             rec.series("/ctrl/z/z1", t, s["z"][:, :, 0], names=["z1_x", "z1_y", "z1_z"])
             rec.series("/ctrl/z/z2", t, s["z"][:, :, 1], names=["z2_x", "z2_y", "z2_z"])

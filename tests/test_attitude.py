@@ -164,3 +164,19 @@ def test_a_funnel_too_tight_for_the_torque_breaches_and_stops():
 def test_bad_config(override, match):
     with pytest.raises(ValueError, match=match):
         apply_overrides(SlewConfig(), [override])
+
+
+def test_reaction_wheel_slew_meets_precision_and_logs_wheels(tmp_path):
+    from scenarios.slew import record_attitude
+    from tests.rrd import entity_paths
+
+    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.02", 'spacecraft="rw_spacecraft.toml"'])
+    out = run_attitude(cfg, RunContext(quiet=True))
+    assert out.status == "completed", out.message
+    ws = out.timeseries["wheel_speed"]
+    assert ws.shape == (out.timeseries["t"].size, 4) and np.all(np.isfinite(ws))
+    assert 10.0 < out.metrics["peak_wheel_speed_rad_s"] < 600.0  # the wheels did the slew, within their limit
+    assert out.metrics["max_pointing_error_after_T_deg"] < 0.01
+    out.extra["scenario"] = "slew"
+    record_attitude(out, tmp_path / "r.rrd", "rw", spawn=False)
+    assert "/act/wheels/speed" in entity_paths(tmp_path / "r.rrd")
