@@ -517,12 +517,13 @@ def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
     bp = rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(origin="/world", name="spacecraft (ghost axes: reference)"),
+                rrb.Spatial3DView(origin="/world", name="spacecraft (ghost axes: reference)",
+                                  eye_controls=rrb.EyeControls3D(position=(11.0, -13.0, 8.0), look_target=(0, 0, 0),
+                                                                 eye_up=(0, 0, 1))),
                 rrb.TextLogView(origin="/events", name="events"),
                 row_shares=[3, 1],
             ),
-            rrb.Vertical(*err_views, rrb.TimeSeriesView(origin="/att/pointing", name="pointing error [deg]",
-                                                        axis_y=rrb.ScalarAxis(range=(0.0, 1.0)))),
+            rrb.Vertical(*err_views, rrb.TimeSeriesView(origin="/att/pointing", name="log10 pointing error [deg]")),
             rrb.Tabs(
                 rrb.TimeSeriesView(origin="/act/torque", name="torque tau_B with limits [N m]"),
                 rrb.TimeSeriesView(origin="/att/omega", name="omega_BN_B and reference [deg/s]"),
@@ -581,7 +582,11 @@ def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
         for i, a in enumerate(axes):
             rec.series(f"/att/err/{a}/e", t, s["e"][:, i] * deg, names=f"e_{a}")
             rec.funnel(f"/att/err/{a}/funnel", t, s["rho"][:, i] * deg)
-        rec.series("/att/pointing/error", t, s["pointing_error_deg"], names="pointing error")
+        rec.series("/att/pointing_deg", t, s["pointing_error_deg"], names="pointing error [deg]")
+        rec.series("/att/pointing/log10_error", t, np.log10(np.maximum(s["pointing_error_deg"], 1e-9)),
+                   names="log10(pointing error / deg)")
+        rec.series("/att/pointing/log10_target", t, np.full_like(t, np.log10(cfg.precision_deg)),
+                   names="log10(precision target)", colors=[(150, 150, 150)], width=1.0)
         lim = cfg.actuator.torque_limit
         rec.series("/act/torque/applied", t, s["torque_B"], names=["tau_x", "tau_y", "tau_z"])
         rec.series("/act/torque/limits", t, np.column_stack([np.full_like(t, lim), np.full_like(t, -lim)]),

@@ -53,7 +53,8 @@ def test_every_expected_entity_is_present(recorded):
     expected = {"/world", "/world/sc", "/world/sc/hub", "/world/sc/boresight", "/world/ref",
                 "/world/sc/panel_pos_y/flex/plate", "/world/sc/panel_neg_y/flex", "/att/err/x/e", "/att/err/z/funnel",
                 "/act/torque/applied", "/act/torque/limits", "/att/omega/body", "/att/omega/reference",
-                "/att/pointing/error", "/flex/panel_angle", "/ctrl/z/z1", "/ctrl/z/z2", "/ctrl/omega/w1",
+                "/att/pointing/log10_error", "/att/pointing_deg", "/flex/panel_angle", "/ctrl/z/z1", "/ctrl/z/z2",
+                "/ctrl/omega/w1",
                 "/ctrl/estimates/theta_hat1", "/ctrl/estimates/theta_hat2", "/ctrl/estimates/gamma_hat1",
                 "/ctrl/estimates/r", "/ctrl/gains/sigma", "/ctrl/u/u", "/events"}
     assert expected <= paths, expected - paths
