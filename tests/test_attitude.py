@@ -180,3 +180,20 @@ def test_reaction_wheel_slew_meets_precision_and_logs_wheels(tmp_path):
     out.extra["scenario"] = "slew"
     record_attitude(out, tmp_path / "r.rrd", "rw", spawn=False)
     assert "/act/wheels/speed" in entity_paths(tmp_path / "r.rrd")
+
+
+@pytest.mark.slow
+def test_slew_targets_hold_at_every_corner_of_the_inertia_box():
+    """inertia_scale ∈ {0.8, 1.2}³, 40 N m: funnel kept with ≥ 10 % margin, ≤ 0.01° after T, torque in limits."""
+    import itertools
+
+    from scenarios.slew import run_attitude_batch, spacecraft_params
+
+    corners = np.array(list(itertools.product([0.8, 1.2], repeat=3)))
+    cfg = apply_overrides(SlewConfig(), ["control.period=0.02", "t_final=40.0"])
+    outs = run_attitude_batch(cfg, [spacecraft_params(cfg, 0)] * len(corners), corners, RunContext())
+    for c, out in zip(corners, outs, strict=True):
+        m = out.metrics
+        assert out.status == "completed", (c, out.message)
+        assert m["funnel_margin_min"] >= 0.1 and m["max_pointing_error_after_T_deg"] <= 0.01, c
+        assert m["peak_torque_Nm"] <= 40.0
