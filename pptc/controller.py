@@ -32,6 +32,7 @@ Choices the paper leaves open (documented, kept literal)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -50,6 +51,7 @@ from pptc.functions import (
 from pptc.reference import Reference
 
 _EXAMPLE2_EPSILON = ExponentialEpsilon(rate=0.3)  # ε(t) = exp(−0.3 t), the paper's Example 2
+_TIME_CACHE_SIZE = 4  # distinct times memoised by PPTCController._time_signals (besides the prefetched ones)
 
 __all__ = ["ControllerSignals", "PPTCController", "PPTCDesign", "StateLayout"]
 
@@ -258,12 +260,24 @@ class PPTCController:
                 ("r", (m, n_r)),
             )
         )
+        # Python-float copies of the gains for the m = 1 lanes of _evaluate (same values).
+        self._g_lower_f = self.g_lower.tolist()
+        self._vz_f = self.varsigma_z.tolist()
+        self._vw_f = self.varsigma_omega.tolist()
+        self._it_f = self.iota_theta.tolist()
+        self._ig_f = self.iota_gamma.tolist()
+        self._no_r = np.zeros(m)  # r passed to the ψ̂ callables when the chain has no dynamic signal
+        self._no_r.flags.writeable = False
+        self._time_cache: dict = {}
+        self._prefetched: dict = {}
+        # True: the straightforward numpy path, for benchmarks and tests: (m,) arrays even for m = 1, no memo
+        self._array_lanes = False
 
     # ------------------------------------------------------------------ checks and initial state
     def funnel_ratio(self, t: float, x: np.ndarray) -> np.ndarray:
         """|z₁| = |x₁ − y_d|/ρ for each chain (≥ 1 means the funnel is breached)."""
-        y_d, _ = self.reference.evaluate(t)
-        return np.abs(x[:, 0] - y_d) / self.design.funnel.value(t)
+        rho, _, _, _, _, y_d, _ = self._time_signals(t)
+        return np.abs(x[:, 0] - y_d) / rho
 
     def check(self, t0: float, x0: np.ndarray) -> None:
         """Raise a clear error for inputs the law cannot start from (before any integration)."""
@@ -359,87 +373,190 @@ class PPTCController:
         b = sig.derivative + a * state
         return state * np.exp(-ah) + b * phi, sig
 
-    def _evaluate(self, t: float, state: np.ndarray, x: np.ndarray, initialise: bool) -> ControllerSignals:
-        m, n, s = self.m, self.n, self.scale
+    def prefetch_time_signals(self, times) -> None:
+        """Evaluate the design's time functions at ``times`` now, one vectorised call per function.
+
+        An explicit Runge–Kutta step knows its stage times t + c_j h before it evaluates the first
+        stage; :func:`pptc.simulate` passes them here, so the step pays numpy's per-call overhead of
+        ρ, ρ̇, σ₁, σ₂, ε once instead of once per stage. The values are kept until the next call and
+        used when the law is evaluated at exactly one of these times (any other time is evaluated
+        directly). Optional part of the controller contract; it never changes a result.
+        """
+        times = np.asarray(times, dtype=float).ravel()
         d = self.design
-        chain = self.chain
-        alpha_c, theta_hat, gamma_hat, r_blk = self.layout.unpack(state)
-        r = r_blk[:, 0] if r_blk.shape[1] else np.zeros(m)
+        cols = [np.broadcast_to(np.asarray(f(times), dtype=float), times.shape).tolist()
+                for f in (d.funnel.value, d.funnel.derivative, d.rate.value, d.leakage.value, d.epsilon.value)]
+        self._prefetched = dict(zip(times.tolist(), zip(*cols, strict=True), strict=True))
 
-        rho_p, drho_p = d.funnel.value(t), d.funnel.derivative(t)
-        sigma1, sigma2, eps = d.rate.value(t), d.leakage.value(t), d.epsilon.value(t)
-        eps2 = eps * eps
+    def _time_signals(self, t: float) -> tuple:
+        """(ρ, ρ̇, σ₁, σ₂, ε, y_d, ẏ_d) at t.
+
+        The time functions come from :meth:`prefetch_time_signals` when t is one of the prefetched
+        times, else from a memo of the last few distinct times (an RK step evaluates some times twice:
+        Dormand–Prince's last stage and the next step's first stage, the funnel check at the step end),
+        else they are evaluated. The reference is evaluated at every call.
+        """
+        vals = self._prefetched.get(t)
+        if vals is None:
+            cache = self._time_cache
+            vals = None if self._array_lanes else cache.get(t)
+            if vals is None:
+                d = self.design
+                vals = (
+                    float(d.funnel.value(t)),
+                    float(d.funnel.derivative(t)),
+                    float(d.rate.value(t)),
+                    float(d.leakage.value(t)),
+                    float(d.epsilon.value(t)),
+                )
+                if len(cache) >= _TIME_CACHE_SIZE:
+                    del cache[next(iter(cache))]  # drop the oldest entry (dicts keep insertion order)
+                cache[t] = vals
         y_d, dy_d = self.reference.evaluate(t)
+        return (*vals, y_d, dy_d)
 
+    def _evaluate(self, t: float, state: np.ndarray, x: np.ndarray, initialise: bool) -> ControllerSignals:
+        """The law of Section 3.2, written once for m ≥ 1.
+
+        Each per-chain quantity is a "lane": a Python float when m = 1 (numpy's per-call overhead on
+        1-element arrays would dominate the cost of a right-hand side), an (m,) array otherwise. The
+        arithmetic below is the same expression, in the same order, for both kinds of lane.
+        """
+        m, n, s = self.m, self.n, self.scale
+        chain = self.chain
+        rho_p, drho_p, sigma1, sigma2, eps, y_d, dy_d = self._time_signals(t)
+        eps2 = eps * eps
         rho, drho = s * rho_p, s * drho_p  # funnel of the scaled chain
-        xs = s * x
-        e = x[:, 0] - y_d
+        alpha_c_blk, theta_blk, gamma_blk, r_blk = self.layout.unpack(state)
+        r_arr = r_blk[:, 0] if r_blk.shape[1] else self._no_r
 
-        deriv = np.empty(self.layout.size)
-        d_alpha_c, d_theta, d_gamma, d_r = self.layout.unpack(deriv)
-        decay = np.empty(self.layout.size)
-        a_alpha_c, a_theta, a_gamma, a_r = self.layout.unpack(decay)
-        z = np.empty((m, n))
-        omega = np.zeros((m, n - 1))
-        alpha = np.zeros((m, n - 1))
-        varphi = np.empty((m, n))
+        # Known functions of the chain (user callables, always called with (m, i) arrays).
+        scalar = m == 1 and not self._array_lanes
+        phi_sq, psi = [], []
+        for i in range(n):
+            xbar = x[:, : i + 1]
+            phi = chain.regressors[i](xbar, t)
+            psi_a = chain.psi_state[i](xbar, r_arr, t)
+            psi_b = chain.psi_dynamic[i](xbar, r_arr, t)
+            if scalar and phi.shape[1] < 8:  # the same sums as numpy's, which adds < 8 terms in order
+                acc = 0.0
+                for v in phi[0].tolist():
+                    v = s * v  # φ̃_i = s φ_i
+                    acc += v * v
+                phi_sq.append(acc)  # φ_iᵀφ_i
+                psi.append(s * (float(psi_a[0]) + float(psi_b[0])))  # ψ̂_i1 + ψ̂_i2
+            else:
+                phi = s * phi  # φ̃_i = s φ_i, (m, r_i)
+                phi_sq.append(np.sum(phi * phi, axis=1))  # φ_iᵀφ_i
+                psi.append(s * (psi_a + psi_b))  # ψ̂_i1 + ψ̂_i2
+        ds = chain.dynamic_signal
+        upsilon = ds.upsilon_bar(x[:, 0]) if ds is not None else None
 
+        if scalar:
+            sqrt = math.sqrt
+            xv = x[0].tolist()
+            e = xv[0] - float(y_d[0])
+            ydot = float(dy_d[0])
+            xs = [s * v for v in xv]
+            ac = alpha_c_blk[0].tolist()
+            th = theta_blk[0].tolist()
+            ga = gamma_blk[0].tolist()
+            r = float(r_arr[0])
+            phi_sq = [float(v if isinstance(v, float) else v[0]) for v in phi_sq]
+            psi = [float(v if isinstance(v, float) else v[0]) for v in psi]
+            upsilon = float(upsilon[0]) if upsilon is not None else None
+            g_low, vz, vw, it, ig = self._g_lower_f, self._vz_f, self._vw_f, self._it_f, self._ig_f
+        else:
+            sqrt = np.sqrt
+            e = x[:, 0] - y_d
+            ydot = dy_d
+            xs_arr = s * x
+            xs = [xs_arr[:, i] for i in range(n)]
+            ac = [alpha_c_blk[:, j] for j in range(n - 1)]
+            th = [theta_blk[:, i] for i in range(n)]
+            ga = [gamma_blk[:, j] for j in range(n - 1)]
+            r = r_arr
+            g_low, vz, vw, it, ig = self.g_lower, self.varsigma_z, self.varsigma_omega, self.iota_theta, self.iota_gamma
+
+        z, omega, alpha, varphi = [], [], [], []
+        d_ac, d_th, d_ga = [], [], []
+        a_ac, a_th, a_ga = [], [], []  # the linear part a of each law, derivative = b − a·state (decay)
         z1 = e / rho_p  # eq:z, z1 = (x1 - α0^c)/ρ, scale-free
         lam = 1.0 / (1.0 - z1 * z1)  # λ = 1/(1 - z1²), below eq:V1dot
-        z[:, 0] = z1
         kappa_prev = None
         u = None
         for i in range(n):
-            xbar = x[:, : i + 1]
-            phi = s * chain.regressors[i](xbar, t)
-            psi = s * (chain.psi_state[i](xbar, r, t) + chain.psi_dynamic[i](xbar, r, t))
             if i == 0:
-                kappa = lam / (self.g_lower[0] * rho)  # κ1 = λ/(g̲1 ρ), below eq:V1dot
+                kappa = lam / (g_low[0] * rho)  # κ1 = λ/(g̲1 ρ), below eq:V1dot
                 zi = z1
-                zeta = zi / (4.0 * rho) - s * dy_d - drho * zi  # ζ1 = z1/(4ρ) - ẏd - ρ̇ z1
+                zeta = zi / (4.0 * rho) - s * ydot - drho * zi  # ζ1 = z1/(4ρ) - ẏd - ρ̇ z1
                 # Φ1 = [φ1ᵀ, ψ̂11 + ψ̂12, z1/4]ᵀ
-                Phi_sq = np.sum(phi * phi, axis=1) + psi * psi + (zi / 4.0) ** 2
-                gain = self.varsigma_z[0] * sigma1 * rho * zi  # ς_{z1} σ1 ρ z1 in ᾱ1, eq:alpha1
+                Phi_sq = phi_sq[0] + psi[0] * psi[0] + (zi / 4.0) ** 2
+                gain = vz[0] * sigma1 * rho * zi  # ς_{z1} σ1 ρ z1 in ᾱ1, eq:alpha1
             else:
-                zi = xs[:, i] - alpha_c[:, i - 1]  # eq:z, z_i = x_i - α^c_{i-1}
-                kappa = 1.0 / self.g_lower[i]  # κ_i = 1/g̲_i, below eq:V2dot
-                zeta = zi / 4.0 - d_alpha_c[:, i - 1]  # ζ_i = z_i/4 - α̇^c_{i-1}
+                zi = xs[i] - ac[i - 1]  # eq:z, z_i = x_i - α^c_{i-1}
+                kappa = 1.0 / g_low[i]  # κ_i = 1/g̲_i, below eq:V2dot
+                zeta = zi / 4.0 - d_ac[i - 1]  # ζ_i = z_i/4 - α̇^c_{i-1}
                 # Φ_i = [(κ_{i-1}/κ_i) z_{i-1}, φ_iᵀ, ψ̂_i1 + ψ̂_i2, z_i/4]ᵀ
-                Phi_sq = (kappa_prev / kappa * z[:, i - 1]) ** 2 + np.sum(phi * phi, axis=1) + psi * psi
+                Phi_sq = (kappa_prev / kappa * z[i - 1]) ** 2 + phi_sq[i] + psi[i] * psi[i]
                 Phi_sq = Phi_sq + (zi / 4.0) ** 2
-                gain = self.varsigma_z[i] * sigma1 * zi  # ς_{z_i} σ1 z_i in ᾱ_i, eq:alphai / eq:u
-            z[:, i] = zi
+                gain = vz[i] * sigma1 * zi  # ς_{z_i} σ1 z_i in ᾱ_i, eq:alphai / eq:u
+            z.append(zi)
             kz = kappa * zi
-            varphi_i = kz * Phi_sq / np.sqrt(kz * kz * Phi_sq + eps2)  # φ_i, eq:ineq2 / eq:ineq22
-            varphi[:, i] = varphi_i
-            abar = gain + zeta + theta_hat[:, i] * varphi_i  # ᾱ_i, eq:alpha1 / eq:alphai / eq:u
+            varphi_i = kz * Phi_sq / sqrt(kz * kz * Phi_sq + eps2)  # φ_i, eq:ineq2 / eq:ineq22
+            varphi.append(varphi_i)
+            abar = gain + zeta + th[i] * varphi_i  # ᾱ_i, eq:alpha1 / eq:alphai / eq:u
             a = kz * abar
-            alpha_i = -a * abar / (self.g_lower[i] * np.sqrt(a * a + eps2))  # eq:alpha1 / eq:alphai / eq:u
+            alpha_i = -a * abar / (g_low[i] * sqrt(a * a + eps2))  # eq:alpha1 / eq:alphai / eq:u
             # eq:theta1 / eq:thetai / eq:thetan: ϑ̂̇_i = ι κ_i z_i φ_i - 2ι σ2 ϑ̂_i
-            d_theta[:, i] = self.iota_theta[i] * (kz * varphi_i - 2.0 * sigma2 * theta_hat[:, i])
-            a_theta[:, i] = 2.0 * self.iota_theta[i] * sigma2
+            d_th.append(it[i] * (kz * varphi_i - 2.0 * sigma2 * th[i]))
+            a_th.append(2.0 * it[i] * sigma2)
             if i < n - 1:
                 if initialise:
-                    alpha_c[:, i] = alpha_i  # α^c_i(0) = α_i(0)
-                w = alpha_c[:, i] - alpha_i  # eq:w, ω_i = α^c_i - α_i
-                g2 = gamma_hat[:, i] ** 2
+                    alpha_c_blk[:, i] = alpha_i  # α^c_i(0) = α_i(0), written into the state
+                    ac[i] = alpha_c_blk[0, i] if scalar else alpha_c_blk[:, i]
+                w = ac[i] - alpha_i  # eq:w, ω_i = α^c_i - α_i
+                g2 = ga[i] ** 2
                 # eq:filter1 / eq:filteri: α̇^c = -ς_ω σ1 ω - κ ω - γ̂² ω / sqrt(γ̂² ω² + ε²)
-                k_filter = self.varsigma_omega[i] * sigma1 + kappa
-                d_alpha_c[:, i] = -k_filter * w - g2 * w / np.sqrt(g2 * w * w + eps2)
-                a_alpha_c[:, i] = k_filter  # linear part in α^c (α_i held)
+                k_filter = vw[i] * sigma1 + kappa
+                d_ac.append(-k_filter * w - g2 * w / sqrt(g2 * w * w + eps2))
+                a_ac.append(k_filter)  # linear part in α^c (α_i held)
                 # eq:gamma1 / eq:gammai: γ̂̇ = ι |ω| - 2ι σ2 γ̂
-                d_gamma[:, i] = self.iota_gamma[i] * (np.abs(w) - 2.0 * sigma2 * gamma_hat[:, i])
-                a_gamma[:, i] = 2.0 * self.iota_gamma[i] * sigma2
-                omega[:, i] = w
-                alpha[:, i] = alpha_i
+                d_ga.append(ig[i] * (abs(w) - 2.0 * sigma2 * ga[i]))
+                a_ga.append(2.0 * ig[i] * sigma2)
+                omega.append(w)
+                alpha.append(alpha_i)
             else:
                 u = alpha_i  # eq:u
             kappa_prev = kappa
-        ds = chain.dynamic_signal
+        d_r, a_r = [], []
         if ds is not None:
-            d_r[:, 0] = -ds.c_bar * r + ds.upsilon_bar(x[:, 0]) + ds.d  # Lemma 1: ṙ = -c̄ r + Ῡ(x1) + d
-            a_r[:, 0] = ds.c_bar
+            d_r.append(-ds.c_bar * r + upsilon + ds.d)  # Lemma 1: ṙ = -c̄ r + Ῡ(x1) + d
+            a_r.append(ds.c_bar)
+
+        if scalar:
+            deriv = np.array(d_ac + d_th + d_ga + d_r)
+            decay = np.array(a_ac + a_th + a_ga + a_r, dtype=float)
+            return ControllerSignals(
+                u=np.array([u]), derivative=deriv, e=np.array([e]), rho=rho_p, z=np.array([z]),
+                omega=np.array([omega]).reshape(1, n - 1), alpha=np.array([alpha]).reshape(1, n - 1),
+                varphi=np.array([varphi]), lam=np.array([lam]), sigma1=sigma1, sigma2=sigma2, epsilon=eps,
+                decay=decay,
+            )
+        deriv = np.empty(self.layout.size)
+        decay = np.empty(self.layout.size)
+        for out, (l_ac, l_th, l_ga, l_r) in ((deriv, (d_ac, d_th, d_ga, d_r)), (decay, (a_ac, a_th, a_ga, a_r))):
+            blk_ac, blk_th, blk_ga, blk_r = self.layout.unpack(out)
+            for j in range(n - 1):
+                blk_ac[:, j] = l_ac[j]
+                blk_ga[:, j] = l_ga[j]
+            for i in range(n):
+                blk_th[:, i] = l_th[i]
+            if ds is not None:
+                blk_r[:, 0] = l_r[0]
+        zeros = np.zeros((m, 0))
         return ControllerSignals(
-            u=u, derivative=deriv, e=e, rho=rho_p, z=z, omega=omega, alpha=alpha, varphi=varphi,
-            lam=lam, sigma1=sigma1, sigma2=sigma2, epsilon=eps, decay=decay,
+            u=u, derivative=deriv, e=e, rho=rho_p, z=np.stack(z, axis=1),
+            omega=np.stack(omega, axis=1) if omega else zeros, alpha=np.stack(alpha, axis=1) if alpha else zeros,
+            varphi=np.stack(varphi, axis=1), lam=lam, sigma1=sigma1, sigma2=sigma2, epsilon=eps, decay=decay,
         )

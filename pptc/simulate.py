@@ -19,6 +19,7 @@ Controller contract: :class:`pptc.controller.PPTCController` or anything with th
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
@@ -161,9 +162,17 @@ class ClosedLoop:
         sig = self.controller.evaluate(t, xc, self.plant.chain_state(t, xp))
         dxp = self.plant.derivative(t, xp, sig.u)
         dy = np.concatenate([dxp, sig.derivative, sig.u * sig.u])
-        if not np.all(np.isfinite(dy)):
+        # A finite sum means every entry is finite (one scalar test instead of an array test); a
+        # non-finite sum can also be an overflow of finite entries, so then check them one by one.
+        if not math.isfinite(dy.sum()) and not np.all(np.isfinite(dy)):
             raise NonFiniteError(t, self.describe_nonfinite(dy))
         return dy
+
+    def prefetch(self, times) -> None:
+        """Tell the controller the times the solver will evaluate next (optional part of its contract)."""
+        hook = getattr(self.controller, "prefetch_time_signals", None)
+        if hook is not None:
+            hook(times)
 
     def describe_nonfinite(self, v: np.ndarray) -> str:
         k = int(np.flatnonzero(~np.isfinite(v))[0])
@@ -177,6 +186,38 @@ class ClosedLoop:
         """|z₁| per chain at (t, y)."""
         xp, _, _ = self.split(y)
         return self.controller.funnel_ratio(t, self.plant.chain_state(t, xp))
+
+
+def _rk_nodes(ode) -> np.ndarray | None:
+    """The nodes c_j of an explicit scipy Runge–Kutta solver (RK23, RK45, DOP853), else None."""
+    nodes = getattr(type(ode), "C", None)
+    if not isinstance(ode, integrate.RK23 | integrate.RK45 | integrate.DOP853) or nodes is None:
+        return None
+    if not all(hasattr(ode, name) for name in ("h_abs", "direction", "t_bound", "max_step")):
+        return None
+    return np.asarray(nodes, dtype=float)
+
+
+def _rk_stage_times(ode, nodes: np.ndarray) -> np.ndarray:
+    """The times at which ``ode.step()`` evaluates the right-hand side if it accepts its first try.
+
+    The same float operations as scipy's ``RungeKutta._step_impl`` and ``rk_step`` (the step size
+    clipped to [min_step, max_step] and to t_bound, stages at t + c_j h, the last one at t + h), so the
+    times are bit-identical. A rejected try evaluates at other times, which are then computed directly:
+    a wrong guess costs time, never accuracy.
+    """
+    t = ode.t
+    min_step = 10 * np.abs(np.nextafter(t, ode.direction * np.inf) - t)
+    h_abs = ode.h_abs
+    if h_abs > ode.max_step:
+        h_abs = ode.max_step
+    elif h_abs < min_step:
+        h_abs = min_step
+    t_new = t + h_abs * ode.direction
+    if ode.direction * (t_new - ode.t_bound) > 0:
+        t_new = ode.t_bound
+    h = t_new - t
+    return np.concatenate([t + nodes[1:] * h, [t + h, t_new]])
 
 
 def _bisect_breach(loop: ClosedLoop, dense, t_lo: float, t_hi: float, iters: int = 60) -> float:
@@ -250,6 +291,9 @@ def simulate(
             for t_next in t_eval[1:]:
                 k = max(1, int(np.ceil((t_next - t) / solver.dt - 1e-9)))
                 h = (t_next - t) / k
+                js = np.arange(k)
+                stage_starts = t + js * h  # the same float operations as ta below, so the times match exactly
+                loop.prefetch(np.concatenate([stage_starts, stage_starts + 0.5 * h, stage_starts + h]))
                 for j in range(k):
                     ta = t + j * h
                     k1 = loop.rhs(ta, y)
@@ -276,8 +320,11 @@ def simulate(
             ode = cls(loop.rhs, float(t_eval[0]), y0, float(t_eval[-1]), rtol=solver.rtol, atol=solver.atol,
                       max_step=solver.max_step)
             i_next = 1
+            nodes = _rk_nodes(ode)
             while ode.status == "running":
                 t_old = ode.t
+                if nodes is not None:
+                    loop.prefetch(_rk_stage_times(ode, nodes))
                 msg = ode.step()
                 if ode.status == "failed":
                     status, message, t_stop = "solver_failed", f"solver failed at t = {ode.t:.9g} s: {msg}", ode.t

@@ -1,0 +1,380 @@
+r"""Baseline controllers for comparisons: a conventional adaptive DSC and a classic prescribed-performance DSC.
+
+Both follow the controller contract of :class:`pptc.controller.PPTCController` (``layout``, ``m``,
+``n``, ``check``, ``initial_state``, ``evaluate`` returning :class:`pptc.controller.ControllerSignals`,
+``funnel_ratio``), so :func:`pptc.simulate` runs them on any plant, and they use exactly the plant
+knowledge the proposed controller uses (a :class:`pptc.chain.StrictFeedbackChain`: the lower gain
+bounds g̲_i, the regressors φ_i, the bounds ψ̂_i1, ψ̂_i2 and the dynamic signal r).
+
+What they are
+-------------
+:class:`AdaptiveDSC` is *our* construction of the class of controllers the paper compares with in
+its Example 2: the adaptive dynamic surface control of Zhang, Xia & Yi (2017, Automatica 81,
+"Adaptive neural dynamic surface control of strict-feedback nonlinear systems with full state
+constraints and unmodeled dynamics"). The exact controller of that reference (RBF neural networks
+approximating the lumped unknown functions, barrier functions for state constraints, its own
+gains) is not available to us; the paper says only that "the controller parameters are the same as
+those in the original reference". What we keep is what defines the class:
+
+* dynamic surface control with first-order *linear* filters τ_j α̇^c_j + α^c_j = α_j
+  (Swaroop et al. 2000; Wang & Huang 2005);
+* constant gains k_i (no rate function, no prescribed time);
+* a "minimal learning parameter" adaptive bound: one scalar estimate ϑ̂_i per step of
+  ϑ_i = sup‖Θ_i‖² with the Young's bound κ s Θᵀ Φ ≤ κ² s² ϑ ΦᵀΦ/(2a²) + a²/2 (Ge & Wang 2002 style,
+  as in Zhang et al.), where the neural network of the reference is replaced by the known
+  regressors of the chain so that both controllers are given the same knowledge;
+* the standard, non-vanishing σ-modification σ_i ϑ̂_i (Ioannou & Kokotović 1984);
+* Jiang's dynamic signal ṙ = −c̄ r + Ῡ(x₁) + d for the unmodeled dynamics (Jiang 1999).
+
+With ``funnel`` set (an :class:`pptc.functions.ExponentialFunnel`), the same class becomes the classic
+prescribed-performance controller of Bechlioulis & Rovithakis (2008): the first surface is the
+transformed error s₁ = T⁻¹(e/ρ) with the symmetric transformation T = tanh, i.e.
+s₁ = atanh(e/ρ) = ½ ln((1 + e/ρ)/(1 − e/ρ)), which is finite exactly while |e| < ρ(t), with the
+exponential performance function ρ(t) = (ρ₀ − ρ_∞)e^{−lt} + ρ_∞; steps 2..n are the same DSC steps.
+
+Equations (m chains evaluated together; every quantity below is per chain)
+------------------------------------------------------------------------------
+Step 1 (e = x₁ − y_d)::
+
+    DSC:  s₁ = e,                 κ₁ = 1,                       ν₁ = −ẏ_d
+    PPC:  z₁ = e/ρ,  s₁ = atanh z₁,  κ₁ = 1/(ρ (1 − z₁²)),      ν₁ = −ẏ_d − ρ̇ z₁
+          (so that ṡ₁ = κ₁ (ẋ₁ − ẏ_d − ρ̇ z₁))
+
+Step i ≥ 2::
+
+    s_i = x_i − α^c_{i−1},  κ_i = 1,  ν_i = −α̇^c_{i−1} = −(α_{i−1} − α^c_{i−1})/τ_{i−1}
+
+Regressor of the unknown part of step i (Θ_i collects θ_i, p and g_{i−1})::
+
+    Φ₁ = [φ₁ᵀ, ψ̂₁₁ + ψ̂₁₂]ᵀ,   Φ_i = [κ_{i−1} s_{i−1}, φ_iᵀ, ψ̂_i1 + ψ̂_i2]ᵀ
+
+The known signal ν_i is dominated, not cancelled (g_i is unknown), with
+κ s ν ≤ κ s ν tanh(κ s ν/η) + 0.2785 η (Polycarpou & Ioannou 1996). Virtual and actual control
+(κ_i s_i α_i ≤ 0, hence g_i κ_i s_i α_i ≤ g̲_i κ_i s_i α_i)::
+
+    α_i = −(1/g̲_i) [k_i s_i + ϑ̂_i κ_i s_i Φ_iᵀΦ_i / (2 a_i²) + ν_i tanh(κ_i s_i ν_i / η_i)],   u = α_n
+
+Adaptation with the standard σ-modification, filters, dynamic signal::
+
+    ϑ̂̇_i = ι_i [κ_i² s_i² Φ_iᵀΦ_i / (2 a_i²) − σ_i ϑ̂_i]
+    τ_j α̇^c_j = α_j − α^c_j,   α^c_j(0) = α_j(0)
+    ṙ = −c̄ r + Ῡ(x₁) + d
+
+The usual DSC analysis (Lyapunov function Σ s_i²/2 + Σ ϑ̃_i²/(2ι_i) + Σ ω_j²/2, gains k_i and 1/τ_j
+large enough) gives semi-global uniform ultimate boundedness: the errors converge to a residual set
+whose size scales with a_i², η_i, σ_i ϑ_i² and τ_j, and do not converge to zero. There is no prescribed time.
+
+Funnel and breach detection
+---------------------------
+The conventional DSC has no funnel: its :meth:`AdaptiveDSC.funnel_ratio` returns zeros, so
+:func:`pptc.simulate` never stops it for a "breach". For reporting only, ``report_funnel`` (e.g.
+the proposed controller's ρ(t)) is returned as ``ControllerSignals.rho``, so that |e|/ρ can be
+compared on the same axis; it plays no part in the law. The PPC variant has a real funnel and its
+``funnel_ratio`` is |e|/ρ (a breach ends its run, as for the proposed controller).
+
+Signals: ``z`` holds (e/ρ for PPC or e for DSC, s₂, …, s_n); ``varphi`` holds the signal multiplying
+ϑ̂_i in α_i, κ_i s_i Φ_iᵀΦ_i/(2a_i²); ``lam`` is 1/(1 − z₁²) (PPC) or 1 (DSC); ``sigma1`` and
+``epsilon`` are NaN (not defined for these laws); ``sigma2`` is σ₁ (the first step's leakage).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pptc._validate import per_step, positive
+from pptc.chain import StrictFeedbackChain
+from pptc.controller import ControllerSignals, StateLayout
+from pptc.functions import TimeFunction
+from pptc.reference import Reference
+
+__all__ = ["AdaptiveDSC", "DSCDesign"]
+
+
+def _gains(name: str, value):
+    if np.ndim(value) == 0:
+        return positive(name, value)
+    values = tuple(value)
+    if not values:
+        raise ValueError(f"{name} must not be empty")
+    return tuple(positive(f"{name}[{k}]", v) for k, v in enumerate(values))
+
+
+@dataclass(frozen=True)
+class DSCDesign:
+    """Gains of :class:`AdaptiveDSC` (each a scalar for every step or one value per step).
+
+    Parameters
+    ----------
+    k : float or tuple
+        Constant feedback gains k_i > 0.
+    a : float or tuple
+        Young's constants a_i > 0 of the adaptive bound (smaller: more gain, smaller residual set).
+    tau : float or tuple
+        Time constants τ_j > 0 of the linear filters [s], one per filter (n − 1).
+    iota : float or tuple
+        Adaptation gains ι_i > 0.
+    sigma : float or tuple
+        Constant σ-modification leakage gains σ_i > 0.
+    eta : float or tuple
+        Constants η_i > 0 of the robust term ν_i tanh(κ_i s_i ν_i/η_i) that dominates the known
+        signal ν_i (|x| ≤ x tanh(x/η) + 0.2785 η, Polycarpou & Ioannou 1996).
+    funnel : TimeFunction or None
+        None: conventional DSC on e = x₁ − y_d. A performance function ρ(t) (the classic choice:
+        :class:`pptc.functions.ExponentialFunnel`): the Bechlioulis–Rovithakis transformed error
+        s₁ = atanh(e/ρ) in step 1.
+    report_funnel : TimeFunction or None
+        Reported as ``ControllerSignals.rho`` when ``funnel`` is None (metrics and plots only).
+    """
+
+    k: float | tuple[float, ...] = 10.0
+    a: float | tuple[float, ...] = 1.0
+    tau: float | tuple[float, ...] = 0.02
+    iota: float | tuple[float, ...] = 0.5
+    sigma: float | tuple[float, ...] = 0.1
+    eta: float | tuple[float, ...] = 0.1
+    funnel: TimeFunction | None = None
+    report_funnel: TimeFunction | None = None
+
+    def __post_init__(self):
+        for name in ("k", "a", "tau", "iota", "sigma", "eta"):
+            object.__setattr__(self, name, _gains(name, getattr(self, name)))
+        for name in ("funnel", "report_funnel"):
+            f = getattr(self, name)
+            if f is not None and not isinstance(f, TimeFunction):
+                raise TypeError(f"{name} must have value(t) and derivative(t) or be None, got {f!r}")
+
+
+class AdaptiveDSC:
+    """Conventional adaptive DSC (``funnel=None``) or classic PPC-DSC (``funnel`` set); see the module docstring.
+
+    Parameters
+    ----------
+    chain : StrictFeedbackChain
+        What the controller knows of the plant (the same object the proposed controller gets).
+    design : DSCDesign
+        Gains, and the funnel for the PPC variant.
+    reference : Reference
+        y_d(t), ẏ_d(t) for each chain, arrays of shape (m,).
+    n_chains : int
+        m ≥ 1, the number of chains evaluated together.
+    """
+
+    def __init__(self, chain: StrictFeedbackChain, design: DSCDesign, reference: Reference, n_chains: int = 1):
+        if not isinstance(chain, StrictFeedbackChain):
+            raise TypeError(f"chain must be a StrictFeedbackChain, got {chain!r}")
+        if not isinstance(design, DSCDesign):
+            raise TypeError(f"design must be a DSCDesign, got {design!r}")
+        if not isinstance(reference, Reference):
+            raise TypeError(f"reference must have evaluate(t) -> (y_d, dy_d), got {reference!r}")
+        if isinstance(n_chains, bool) or not isinstance(n_chains, int | np.integer) or n_chains < 1:
+            raise ValueError(f"n_chains must be an integer >= 1, got {n_chains!r}")
+        self.chain, self.design, self.reference = chain, design, reference
+        self.m, self.n = int(n_chains), chain.order
+        n, m = self.n, self.m
+        self.k = per_step("k", design.k, n)
+        self.a2 = tuple(v * v for v in per_step("a", design.a, n))
+        self.tau = per_step("tau", design.tau, max(n - 1, 1))
+        self.iota = per_step("iota", design.iota, n)
+        self.eta = per_step("eta", design.eta, n)
+        self.sigma = per_step("sigma", design.sigma, n)
+        self.g_lower = tuple(float(g) for g in chain.g_lower)
+        n_r = 1 if chain.dynamic_signal is not None else 0
+        self.layout = StateLayout(
+            fields=(("alpha_c", (m, n - 1)), ("theta_hat", (m, n)), ("gamma_hat", (m, 0)), ("r", (m, n_r)))
+        )
+        self._no_r = np.zeros(m)
+        self._no_r.flags.writeable = False
+
+    @property
+    def funnel(self) -> TimeFunction | None:
+        """The performance function of the PPC variant (None for the conventional DSC)."""
+        return self.design.funnel
+
+    # ------------------------------------------------------------------ checks and initial state
+    def funnel_ratio(self, t: float, x: np.ndarray) -> np.ndarray:
+        """|e|/ρ for the PPC variant; zeros for the conventional DSC (it has no funnel to breach)."""
+        if self.design.funnel is None:
+            return np.zeros(self.m)
+        y_d, _ = self.reference.evaluate(t)
+        return np.abs(x[:, 0] - y_d) / float(self.design.funnel.value(t))
+
+    def check(self, t0: float, x0: np.ndarray) -> None:
+        """Raise a clear error for inputs the law cannot start from (before any integration)."""
+        m, n = self.m, self.n
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (m, n):
+            raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x0.shape}")
+        if not np.all(np.isfinite(x0)):
+            raise ValueError(f"initial chain states must be finite, got {x0.tolist()}")
+        y_d, dy_d = self.reference.evaluate(t0)
+        for name, arr in (("reference y_d", y_d), ("reference dy_d", dy_d)):
+            if np.shape(arr) != (m,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name}(t0) must be a finite array of shape ({m},), got {arr!r}")
+        f = self.design.funnel
+        if f is not None:
+            rho0 = float(f.value(t0))
+            if not (np.isfinite(rho0) and rho0 > 0):
+                raise ValueError(f"funnel(t0={t0}) must be finite and > 0, got {rho0}")
+            e0 = np.abs(x0[:, 0] - y_d)
+            if np.any(e0 >= rho0):
+                k = int(np.argmax(e0))
+                raise ValueError(
+                    f"initial tracking error outside the funnel: |e(0)| = {e0[k]:.6g} >= rho(0) = {rho0:.6g} "
+                    f"(chain {k}); the transformed error atanh(e/rho) needs |e(0)| < rho_0"
+                )
+        r = np.zeros(m)
+        for i in range(n):
+            xbar = x0[:, : i + 1]
+            phi = np.asarray(self.chain.regressors[i](xbar, t0), dtype=float)
+            want = (m, self.chain.regressor_sizes[i])
+            if phi.shape != want or not np.all(np.isfinite(phi)):
+                raise ValueError(f"regressors[{i}] must return a finite array of shape {want}, got {phi!r}")
+            for name in ("psi_state", "psi_dynamic"):
+                psi = np.asarray(getattr(self.chain, name)[i](xbar, r, t0), dtype=float)
+                if psi.shape != (m,) or not np.all(np.isfinite(psi)):
+                    raise ValueError(f"{name}[{i}] must return a finite array of shape ({m},), got {psi!r}")
+
+    def initial_state(self, t0: float, x0: np.ndarray, theta_hat0=0.0, gamma_hat0=0.0) -> np.ndarray:
+        """The state at t0: α^c_j(0) = α_j(0), ϑ̂(0) = ``theta_hat0`` (≥ 0), r(0).
+
+        ``gamma_hat0`` is accepted for the common contract and ignored (this law has no γ̂).
+        """
+        x0 = np.asarray(x0, dtype=float)
+        self.check(t0, x0)
+        m, n = self.m, self.n
+        th = np.broadcast_to(np.asarray(theta_hat0, dtype=float), (m, n))
+        if np.any(th < 0):
+            raise ValueError("theta_hat0 must be >= 0 (it estimates a squared norm)")
+        ds = self.chain.dynamic_signal
+        r0 = np.full((m, 1 if ds is not None else 0), ds.r0 if ds is not None else 0.0)
+        state = self.layout.pack(alpha_c=np.zeros((m, n - 1)), theta_hat=th, gamma_hat=np.zeros((m, 0)), r=r0)
+        self._evaluate(t0, state, x0, initialise=True)
+        return state
+
+    # ------------------------------------------------------------------ the law
+    def evaluate(self, t: float, state: np.ndarray, x: np.ndarray) -> ControllerSignals:
+        """Evaluate the law at time t for controller state ``state`` and chain states ``x`` (m, n)."""
+        return self._evaluate(t, state, x, initialise=False)
+
+    def _evaluate(self, t: float, state: np.ndarray, x: np.ndarray, initialise: bool) -> ControllerSignals:
+        # Lanes as in PPTCController._evaluate: floats for m = 1, (m,) arrays otherwise.
+        m, n = self.m, self.n
+        chain, d = self.chain, self.design
+        alpha_c_blk, theta_blk, _, r_blk = self.layout.unpack(state)
+        r_arr = r_blk[:, 0] if r_blk.shape[1] else self._no_r
+        y_d, dy_d = self.reference.evaluate(t)
+        phi_sq, psi = [], []
+        for i in range(n):
+            xbar = x[:, : i + 1]
+            phi = np.asarray(chain.regressors[i](xbar, t), dtype=float)
+            phi_sq.append(np.sum(phi * phi, axis=1))  # φ_iᵀφ_i
+            psi.append(chain.psi_state[i](xbar, r_arr, t) + chain.psi_dynamic[i](xbar, r_arr, t))  # ψ̂_i1 + ψ̂_i2
+        ds = chain.dynamic_signal
+        upsilon = ds.upsilon_bar(x[:, 0]) if ds is not None else None
+
+        scalar = m == 1
+        tanh = math.tanh if scalar else np.tanh
+        if scalar:
+            xv = x[0].tolist()
+            e = xv[0] - float(y_d[0])
+            ydot = float(dy_d[0])
+            xs = xv
+            ac = alpha_c_blk[0].tolist()
+            th = theta_blk[0].tolist()
+            r = float(r_arr[0])
+            phi_sq = [float(v[0]) for v in phi_sq]
+            psi = [float(v[0]) for v in psi]
+            upsilon = float(upsilon[0]) if upsilon is not None else None
+        else:
+            e = x[:, 0] - y_d
+            ydot = dy_d
+            xs = [x[:, i] for i in range(n)]
+            ac = [alpha_c_blk[:, j] for j in range(n - 1)]
+            th = [theta_blk[:, i] for i in range(n)]
+            r = r_arr
+
+        funnel = d.funnel
+        if funnel is not None:
+            rho, drho = float(funnel.value(t)), float(funnel.derivative(t))
+            z1 = e / rho  # normalised error e/ρ
+            lam = 1.0 / (1.0 - z1 * z1)
+            if scalar:  # s1 = atanh(e/ρ), Bechlioulis & Rovithakis (2008); NaN outside the funnel
+                s1 = 0.5 * math.log((1.0 + z1) / (1.0 - z1)) if abs(z1) < 1.0 else math.nan
+            else:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    s1 = np.where(np.abs(z1) < 1.0, 0.5 * np.log((1.0 + z1) / (1.0 - z1)), np.nan)
+            kappa1 = lam / rho  # ṡ1 = κ1 (ẋ1 − ẏd − ρ̇ z1)
+            nu1 = -ydot - drho * z1
+        else:
+            rho = float(d.report_funnel.value(t)) if d.report_funnel is not None else math.nan
+            z1 = e
+            lam = 1.0 if scalar else np.ones(m)
+            s1 = e  # s1 = x1 − yd
+            kappa1 = 1.0
+            nu1 = -ydot
+
+        z, omega, alpha, varphi = [z1], [], [], []
+        d_ac, d_th, a_ac, a_th = [], [], [], []
+        s_prev = kappa_prev = None
+        u = None
+        for i in range(n):
+            if i == 0:
+                si, kappa, nu = s1, kappa1, nu1
+                Phi_sq = phi_sq[0] + psi[0] * psi[0]  # Φ1 = [φ1ᵀ, ψ̂11 + ψ̂12]ᵀ
+            else:
+                si = xs[i] - ac[i - 1]  # s_i = x_i − α^c_{i−1}
+                kappa = 1.0
+                nu = -d_ac[i - 1]  # ν_i = −α̇^c_{i−1}
+                ks = kappa_prev * s_prev
+                Phi_sq = ks * ks + phi_sq[i] + psi[i] * psi[i]  # Φ_i = [κ_{i−1}s_{i−1}, φ_iᵀ, ψ̂_i1 + ψ̂_i2]ᵀ
+                z.append(si)
+            ks_i = kappa * si
+            reg = ks_i * Phi_sq / (2.0 * self.a2[i])  # κ_i s_i Φ_iᵀΦ_i / (2 a_i²)
+            varphi.append(reg)
+            robust = nu * tanh(ks_i * nu / self.eta[i])  # ν_i tanh(κ_i s_i ν_i/η_i)
+            # α_i = −(k_i s_i + ϑ̂_i κ_i s_i Φ_iᵀΦ_i/(2a_i²) + ν_i tanh(κ_i s_i ν_i/η_i))/g̲_i
+            alpha_i = -(self.k[i] * si + th[i] * reg + robust) / self.g_lower[i]
+            d_th.append(self.iota[i] * (ks_i * reg - self.sigma[i] * th[i]))  # ϑ̂̇_i = ι_i(κ²s²ΦᵀΦ/(2a²) − σ_i ϑ̂_i)
+            a_th.append(self.iota[i] * self.sigma[i])
+            if i < n - 1:
+                if initialise:
+                    alpha_c_blk[:, i] = alpha_i  # α^c_i(0) = α_i(0)
+                    ac[i] = alpha_c_blk[0, i] if scalar else alpha_c_blk[:, i]
+                d_ac.append((alpha_i - ac[i]) / self.tau[i])  # τ_i α̇^c_i = α_i − α^c_i
+                a_ac.append(1.0 / self.tau[i])
+                omega.append(ac[i] - alpha_i)  # ω_i = α^c_i − α_i
+                alpha.append(alpha_i)
+            else:
+                u = alpha_i
+            s_prev, kappa_prev = si, kappa
+        d_r, a_r = [], []
+        if ds is not None:
+            d_r.append(-ds.c_bar * r + upsilon + ds.d)  # ṙ = −c̄ r + Ῡ(x1) + d (Jiang 1999)
+            a_r.append(ds.c_bar)
+
+        nan = math.nan
+        if scalar:
+            return ControllerSignals(
+                u=np.array([u]), derivative=np.array(d_ac + d_th + d_r), e=np.array([e]), rho=rho,
+                z=np.array([z]), omega=np.array([omega]).reshape(1, n - 1), alpha=np.array([alpha]).reshape(1, n - 1),
+                varphi=np.array([varphi]), lam=np.array([lam]), sigma1=nan, sigma2=self.sigma[0], epsilon=nan,
+                decay=np.array(a_ac + a_th + a_r, dtype=float),
+            )
+        deriv, decay = np.empty(self.layout.size), np.empty(self.layout.size)
+        for out, (l_ac, l_th, l_r) in ((deriv, (d_ac, d_th, d_r)), (decay, (a_ac, a_th, a_r))):
+            blk_ac, blk_th, _, blk_r = self.layout.unpack(out)
+            for j in range(n - 1):
+                blk_ac[:, j] = l_ac[j]
+            for i in range(n):
+                blk_th[:, i] = l_th[i]
+            if ds is not None:
+                blk_r[:, 0] = l_r[0]
+        zeros = np.zeros((m, 0))
+        return ControllerSignals(
+            u=u, derivative=deriv, e=e, rho=rho, z=np.stack([np.broadcast_to(v, (m,)) for v in z], axis=1),
+            omega=np.stack(omega, axis=1) if omega else zeros, alpha=np.stack(alpha, axis=1) if alpha else zeros,
+            varphi=np.stack(varphi, axis=1), lam=lam, sigma1=nan, sigma2=self.sigma[0], epsilon=nan, decay=decay,
+        )

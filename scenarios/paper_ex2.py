@@ -1,0 +1,486 @@
+r"""The paper's Example 2: a second-order plant with unmodeled dynamics, the proposed controller, baselines, ablations.
+
+Plant (the paper's Example 2, taken by the paper from Zhang et al. 2017)::
+
+    ξ̇  = −ξ + 0.5 x₁² sin(x₁ t)
+    ẋ₁ = x₁ exp(−0.5 x₁) + (1 + x₁²) x₂ + δ₁,   δ₁ = 0.2 ξ x₁ sin(x₂ t)
+    ẋ₂ = x₁ x₂² + (3 − cos(x₁ x₂)) u + δ₂,      δ₂ = 0.1 ξ cos(0.5 x₂ t)
+    y  = x₁,  y_d = 0.5 (sin t + sin 0.5t),  (ξ, x₁, x₂)(0) = (0.1, 0.2, 0.1)
+
+What the controller is told (the paper): φ₁ = x₁ exp(−0.5x₁) (θ₁ = 1), φ₂ = x₁x₂² (θ₂ = 1),
+ψ̂₁₁ = √(x₁² + 0.1), ψ̂₂₁ = 0, ψ̂₁₂ = ψ̂₂₂ = √(r² + 0.1), ṙ = −r + 2.5x₁⁴ + 0.625; T = 0.5, σ̄ = 100,
+ς_z1 = ς_z2 = 5, ς_ω = 1, ε = exp(−0.3t), υ_σ = 0.2, ι_γ = 0.1, ι_ϑ = 0.05, ρ₀ = 0.5, ρ_T = 0.02.
+
+Choices the paper does not state (config fields, documented in docs/paper_ex2.md): g̲₁ = 1
+(1 + x₁² ≥ 1), g̲₂ = 2 (3 − cos ≥ 2), υ_ρ = 1, r(0) = 0, all estimates start at 0, horizon 20 s.
+
+Controllers (``controllers`` selects them, by name):
+
+* ``proposed`` -- the paper's law (:class:`pptc.PPTCController` with :meth:`pptc.PPTCDesign.paper`);
+* ``dsc`` -- a conventional adaptive DSC of the class the paper compares with (:mod:`pptc.baselines`);
+* ``ppc-exp`` -- a classic prescribed-performance DSC with an exponential funnel (:mod:`pptc.baselines`);
+* ``ablation-constant-leakage`` -- the proposed law with σ₂ = σ₁ (the leakage never vanishes);
+* ``ablation-exp-funnel`` -- the proposed law with the exponential funnel instead of μ(t);
+* ``ablation-constant-rate`` -- the proposed law with σ₁ ≡ σ̄ from t = 0 (σ₂ as in the paper).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import pptc
+from pptc.baselines import AdaptiveDSC, DSCDesign
+from scenarios.paper import SolverConfig, output_grid
+from scenarios.registry import RunContext, RunOutput, Scenario
+
+__all__ = [
+    "CONTROLLERS",
+    "EX2",
+    "BaselineConfig",
+    "Example2Config",
+    "Example2Plant",
+    "build_controller",
+    "example2_chain",
+    "example2_reference",
+    "run_example2",
+]
+
+CONTROLLERS = (
+    "proposed",
+    "dsc",
+    "ppc-exp",
+    "ablation-constant-leakage",
+    "ablation-exp-funnel",
+    "ablation-constant-rate",
+)
+
+# The fast path (see docs/paper_ex2.md, "Speed"): RK45 at rtol 1e-6 meets |e − e_ref| ≤ 1 % ρ(t).
+FAST_SOLVER = SolverConfig(method="RK45", rtol=1e-6, atol=1e-8)
+
+
+class Example2Plant:
+    """The plant of Example 2; state (ξ, x₁, x₂), chain state (x₁, x₂) (m = 1, n = 2)."""
+
+    state_size = 3
+
+    def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        xi, x1, x2 = x.tolist()
+        uu = float(u[0])
+        d_xi = -xi + 0.5 * x1 * x1 * math.sin(x1 * t)
+        delta1 = 0.2 * xi * x1 * math.sin(x2 * t)
+        delta2 = 0.1 * xi * math.cos(0.5 * x2 * t)
+        d_x1 = x1 * math.exp(-0.5 * x1) + (1.0 + x1 * x1) * x2 + delta1
+        d_x2 = x1 * x2 * x2 + (3.0 - math.cos(x1 * x2)) * uu + delta2
+        return np.array([d_xi, d_x1, d_x2])
+
+    def chain_state(self, t: float, x: np.ndarray) -> np.ndarray:
+        return x[1:3].reshape(1, 2)
+
+
+def _phi1(xbar: np.ndarray, t: float) -> np.ndarray:
+    x1 = xbar[:, 0]
+    return (x1 * np.exp(-0.5 * x1))[:, None]  # φ₁ = x₁ exp(−0.5 x₁)
+
+
+def _phi2(xbar: np.ndarray, t: float) -> np.ndarray:
+    return (xbar[:, 0] * xbar[:, 1] ** 2)[:, None]  # φ₂ = x₁ x₂²
+
+
+def _psi11(xbar: np.ndarray, r: np.ndarray, t: float) -> np.ndarray:
+    return np.sqrt(xbar[:, 0] ** 2 + 0.1)  # ψ̂₁₁ = √(x₁² + 0.1)
+
+
+def _psi_r(xbar: np.ndarray, r: np.ndarray, t: float) -> np.ndarray:
+    return np.sqrt(r**2 + 0.1)  # ψ̂₁₂ = ψ̂₂₂ = √(r² + 0.1)
+
+
+@dataclass(frozen=True)
+class _UpsilonBar:
+    """Ῡ(x₁) = c x₁⁴ of the dynamic signal (a picklable callable)."""
+
+    coefficient: float
+
+    def __call__(self, x1: np.ndarray) -> np.ndarray:
+        return self.coefficient * x1**4
+
+
+@dataclass(frozen=True)
+class BaselineConfig:
+    """Gains of the two baselines (``dsc`` and ``ppc-exp`` share them). Our choice: the paper does not give them.
+
+    k, a, iota, sigma and eta have one entry per step (n = 2); tau is the filter time constant [s].
+    """
+
+    k: tuple[float, ...] = (10.0, 10.0)
+    a: tuple[float, ...] = (1.0, 1.0)
+    tau: float = 0.02
+    iota: tuple[float, ...] = (0.5, 0.5)
+    sigma: tuple[float, ...] = (0.1, 0.1)
+    eta: tuple[float, ...] = (0.1, 0.1)
+
+    def __post_init__(self):
+        for name in ("k", "a", "iota", "sigma", "eta"):
+            v = getattr(self, name)
+            if len(v) != 2:
+                raise ValueError(f"baseline.{name} must have 2 entries (one per step), got {list(v)}")
+            for j, g in enumerate(v):
+                if not (math.isfinite(g) and g > 0):
+                    raise ValueError(f"baseline.{name}[{j}] must be finite and > 0, got {g}")
+        if not (math.isfinite(self.tau) and self.tau > 0):
+            raise ValueError(f"baseline.tau must be finite and > 0, got {self.tau}")
+
+
+@dataclass(frozen=True)
+class Example2Config:
+    """Example 2 of the paper. Units: seconds; states dimensionless."""
+
+    controllers: tuple[str, ...] = CONTROLLERS
+    # --- the paper's controller parameters
+    T: float = 0.5  # prescribed time [s]
+    sigma_bar: float = 100.0
+    varsigma_z: tuple[float, ...] = (5.0, 5.0)  # ς_z1, ς_z2
+    varsigma_omega: float = 1.0
+    epsilon_rate: float = 0.3  # ε(t) = exp(−0.3 t)
+    upsilon_sigma: float = 0.2
+    iota_gamma: float = 0.1
+    iota_theta: float = 0.05
+    rho_0: float = 0.5
+    rho_T: float = 0.02
+    # --- choices the paper does not state
+    upsilon_rho: float = 1.0
+    g_lower: tuple[float, ...] = (1.0, 2.0)  # 1 + x1² ≥ 1, 3 − cos(x1 x2) ≥ 2
+    r0: float = 0.0
+    theta_hat0: float = 0.0
+    gamma_hat0: float = 0.0
+    t_final: float = 20.0  # horizon [s]
+    # --- the plant and its dynamic signal (the paper)
+    x0: tuple[float, ...] = (0.1, 0.2, 0.1)  # (ξ, x1, x2)(0)
+    dynamic_c_bar: float = 1.0  # ṙ = −c̄ r + Ῡ(x1) + d
+    dynamic_upsilon: float = 2.5  # Ῡ(x1) = 2.5 x1⁴
+    dynamic_d: float = 0.625
+    # --- exponential funnel of ppc-exp and ablation-exp-funnel: ρ = (ρ0 − ρT) e^{−lt} + ρT with
+    #     l = −ln(exp_funnel_residual)/T, i.e. that fraction of the drop ρ0 − ρT is left at t = T
+    exp_funnel_residual: float = 0.01
+    baseline: BaselineConfig = field(default_factory=BaselineConfig)
+    output_dt: float = 1e-3  # sampling of the saved series [s]
+    solver: SolverConfig = field(default_factory=lambda: FAST_SOLVER)
+
+    def __post_init__(self):
+        if len(self.controllers) == 0:
+            raise ValueError("controllers must list at least one controller")
+        for j, name in enumerate(self.controllers):
+            if name not in CONTROLLERS:
+                raise ValueError(f"controllers[{j}] = {name!r} is not one of {', '.join(CONTROLLERS)}")
+        if len(set(self.controllers)) != len(self.controllers):
+            raise ValueError(f"controllers must not repeat a name, got {list(self.controllers)}")
+        for name in ("T", "varsigma_omega", "epsilon_rate", "upsilon_sigma", "iota_gamma", "iota_theta", "rho_0",
+                     "rho_T", "upsilon_rho", "t_final", "output_dt", "dynamic_c_bar"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {v}")
+        for name in ("r0", "theta_hat0", "gamma_hat0", "dynamic_upsilon", "dynamic_d"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v}")
+        if not self.sigma_bar > 1.0:
+            raise ValueError(f"sigma_bar must be > 1, got {self.sigma_bar}")
+        if not self.rho_T < self.rho_0:
+            raise ValueError(f"rho_T must be < rho_0 = {self.rho_0}, got {self.rho_T}")
+        for name, size in (("varsigma_z", 2), ("g_lower", 2), ("x0", 3)):
+            v = getattr(self, name)
+            if len(v) != size:
+                raise ValueError(f"{name} must have {size} entries, got {list(v)}")
+        if not self.varsigma_z[0] > 0.5 or not self.varsigma_z[1] > 0:
+            raise ValueError(f"varsigma_z must be > (1/2, 0), got {list(self.varsigma_z)}")
+        for j, g in enumerate(self.g_lower):
+            if not (math.isfinite(g) and g > 0):
+                raise ValueError(f"g_lower[{j}] must be finite and > 0, got {g}")
+        if not all(math.isfinite(v) for v in self.x0):
+            raise ValueError(f"x0 must be finite, got {list(self.x0)}")
+        if not 0.0 < self.exp_funnel_residual < 1.0:
+            raise ValueError(f"exp_funnel_residual must be in (0, 1), got {self.exp_funnel_residual}")
+        if not self.t_final > self.T:
+            raise ValueError(f"t_final must be > T = {self.T}, got {self.t_final}")
+
+    @property
+    def exp_funnel_rate(self) -> float:
+        """l of the exponential funnel: (ρ0 − ρT) e^{−lT} = exp_funnel_residual · (ρ0 − ρT)."""
+        return -math.log(self.exp_funnel_residual) / self.T
+
+
+def example2_chain(cfg: Example2Config) -> pptc.StrictFeedbackChain:
+    """What every controller knows of the plant (the same object for the proposed law and the baselines)."""
+    return pptc.StrictFeedbackChain(
+        order=2,
+        g_lower=cfg.g_lower,
+        regressors=(_phi1, _phi2),
+        regressor_sizes=(1, 1),
+        psi_state=(_psi11, pptc.zero_bound),  # ψ̂₂₁ = 0
+        psi_dynamic=(_psi_r, _psi_r),
+        dynamic_signal=pptc.DynamicSignal(
+            c_bar=cfg.dynamic_c_bar, upsilon_bar=_UpsilonBar(cfg.dynamic_upsilon), d=cfg.dynamic_d, r0=cfg.r0
+        ),
+    )
+
+
+def _yd(t: float) -> np.ndarray:
+    return np.array([0.5 * (math.sin(t) + math.sin(0.5 * t))])  # y_d = 0.5(sin t + sin 0.5t)
+
+
+def _dyd(t: float) -> np.ndarray:
+    return np.array([0.5 * (math.cos(t) + 0.5 * math.cos(0.5 * t))])
+
+
+def example2_reference() -> pptc.FunctionReference:
+    return pptc.FunctionReference(_yd, _dyd)
+
+
+def paper_design(cfg: Example2Config) -> pptc.PPTCDesign:
+    """The paper's design for Example 2."""
+    return pptc.PPTCDesign.paper(
+        T=cfg.T, rho_0=cfg.rho_0, rho_T=cfg.rho_T, sigma_bar=cfg.sigma_bar, upsilon_sigma=cfg.upsilon_sigma,
+        upsilon_rho=cfg.upsilon_rho, epsilon=pptc.ExponentialEpsilon(rate=cfg.epsilon_rate),
+        varsigma_z=cfg.varsigma_z, varsigma_omega=cfg.varsigma_omega, iota_theta=cfg.iota_theta,
+        iota_gamma=cfg.iota_gamma,
+    )
+
+
+def exponential_funnel(cfg: Example2Config) -> pptc.ExponentialFunnel:
+    return pptc.ExponentialFunnel(rho_0=cfg.rho_0, rho_inf=cfg.rho_T, rate=cfg.exp_funnel_rate)
+
+
+def build_controller(name: str, cfg: Example2Config):
+    """The controller ``name`` (one of :data:`CONTROLLERS`) for Example 2."""
+    chain, ref, paper = example2_chain(cfg), example2_reference(), paper_design(cfg)
+    if name == "proposed":
+        return pptc.PPTCController(chain, paper, ref)
+    if name == "ablation-constant-leakage":  # σ₂ = σ₁: the standard, non-vanishing leakage
+        return pptc.PPTCController(chain, pptc.PPTCDesign(**{**_fields(paper), "leakage": paper.rate}), ref)
+    if name == "ablation-exp-funnel":  # ρ(t) exponential (non-zero initial slope), σ₁, σ₂ as in the paper
+        return pptc.PPTCController(chain, pptc.PPTCDesign(**{**_fields(paper), "funnel": exponential_funnel(cfg)}),
+                                   ref)
+    if name == "ablation-constant-rate":  # σ₁ ≡ σ̄ from t = 0 (the leakage σ₂ as in the paper)
+        return pptc.PPTCController(chain, pptc.PPTCDesign(**{**_fields(paper),
+                                                              "rate": pptc.Constant(cfg.sigma_bar)}), ref)
+    b = cfg.baseline
+    gains = dict(k=b.k, a=b.a, tau=b.tau, iota=b.iota, sigma=b.sigma, eta=b.eta)
+    if name == "dsc":
+        return AdaptiveDSC(chain, DSCDesign(**gains, funnel=None, report_funnel=paper.funnel), ref)
+    if name == "ppc-exp":
+        return AdaptiveDSC(chain, DSCDesign(**gains, funnel=exponential_funnel(cfg)), ref)
+    raise ValueError(f"unknown controller {name!r}; one of {', '.join(CONTROLLERS)}")
+
+
+def _fields(design: pptc.PPTCDesign) -> dict:
+    names = ("funnel", "rate", "leakage", "epsilon", "varsigma_z", "varsigma_omega", "iota_theta", "iota_gamma",
+             "state_scale")
+    return {k: getattr(design, k) for k in names}
+
+
+# ---------------------------------------------------------------------------------------------- metrics
+METRIC_KEYS = ("e_T", "max_ratio", "max_e_after_T", "max_e_15_20", "max_w1_15_20", "u_0", "u_max", "energy")
+
+
+def _window_max(t: np.ndarray, v: np.ndarray, lo: float, hi: float) -> float | None:
+    sel = (t >= lo - 1e-12) & (t <= hi + 1e-12)
+    return float(np.max(np.abs(v[sel]))) if np.any(sel) and t[-1] >= hi - 1e-9 else None
+
+
+def _metrics(res: pptc.SimulationResult, cfg: Example2Config, paper_rho: np.ndarray) -> dict:
+    t = res.t
+    e, u = res.e[:, 0], res.u[:, 0]
+    w1 = res.omega[:, 0, 0]
+    i_T = np.flatnonzero(t == cfg.T)
+    done = res.success
+    own_rho = res.rho if np.all(np.isfinite(res.rho)) else paper_rho[: t.size]
+    windows = {f"max_e_{a:g}_{b:g}": _window_max(t, e, a, b)
+               for a, b in ((cfg.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0)) if b <= cfg.t_final}
+    w_windows = {f"max_w1_{a:g}_{b:g}": _window_max(t, w1, a, b)
+                 for a, b in ((cfg.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0)) if b <= cfg.t_final}
+    est = np.concatenate([res.theta_hat[:, 0, :], res.gamma_hat[:, 0, :]], axis=1)
+    return {
+        "e_T": float(e[i_T[0]]) if i_T.size else None,
+        "max_ratio": float(np.max(np.abs(e) / own_rho)),  # against the controller's own funnel (dsc: the paper's ρ)
+        "max_ratio_paper_funnel": float(np.max(np.abs(e) / paper_rho[: t.size])),
+        "max_e_after_T": _window_max(t, e, cfg.T, cfg.t_final),
+        "max_e_15_20": _window_max(t, e, 15.0, 20.0),
+        "max_w1_15_20": _window_max(t, w1, 15.0, 20.0),
+        "u_0": float(abs(u[0])),
+        "u_max": float(np.max(np.abs(u))),
+        "energy": float(res.energy[-1, 0]) if done else None,
+        **windows,
+        **w_windows,
+        "estimates_max": float(np.max(np.abs(est))) if est.size else 0.0,
+        "estimates_final": [float(v) for v in est[-1]],
+        "max_abs_states": {"xi": float(np.max(np.abs(res.plant_state[:, 0]))),
+                           "x1": float(np.max(np.abs(res.plant_state[:, 1]))),
+                           "x2": float(np.max(np.abs(res.plant_state[:, 2]))),
+                           "r": float(np.max(np.abs(res.r))) if res.r.size else None},
+        "status": res.status,
+        "message": res.message,
+        "n_rhs": res.n_rhs,
+    }
+
+
+def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
+    t_eval = output_grid(cfg.t_final, cfg.output_dt, (cfg.T, 5.0, 10.0, 15.0))
+    solver = cfg.solver.build()
+    controllers = {name: build_controller(name, cfg) for name in cfg.controllers}  # validates before running
+    paper_rho = np.asarray(paper_design(cfg).funnel.value(t_eval))
+    metrics: dict = {}
+    series: dict = {"t": t_eval}
+    statuses = []
+    x0 = np.array(cfg.x0)
+    for k, (name, ctrl) in enumerate(controllers.items()):
+        ctx.say(f"[{k + 1}/{len(controllers)}] {name} ...")
+        wall0 = time.perf_counter()
+        res = pptc.simulate(
+            Example2Plant(), ctrl, x0, t_eval, solver=solver, theta_hat0=cfg.theta_hat0, gamma_hat0=cfg.gamma_hat0,
+            progress=(lambda t: ctx.progress(t, cfg.t_final)) if ctx.progress else None,
+        )
+        metrics[name] = _metrics(res, cfg, paper_rho)
+        metrics[name]["wall_s"] = time.perf_counter() - wall0
+        statuses.append((name, res.status, res.message))
+        columns = {
+            "t": res.t, "e": res.e[:, 0], "rho": res.rho if np.all(np.isfinite(res.rho)) else paper_rho[: res.t.size],
+            "u": res.u[:, 0], "xi": res.plant_state[:, 0], "x1": res.plant_state[:, 1], "x2": res.plant_state[:, 2],
+            "w1": res.omega[:, 0, 0], "energy": res.energy[:, 0], "r": res.r[:, 0, 0],
+            "theta_hat1": res.theta_hat[:, 0, 0], "theta_hat2": res.theta_hat[:, 0, 1],
+        }
+        if isinstance(ctrl, pptc.PPTCController):
+            columns.update(gamma_hat1=res.gamma_hat[:, 0, 0], sigma1=res.sigma1, sigma2=res.sigma2)
+        for col, arr in columns.items():
+            series[f"{name}/{col}"] = np.asarray(arr)
+        if res.status == "interrupted":
+            break
+    bad = [s for s in statuses if s[1] != "completed"]
+    status = bad[0][1] if bad else "completed"
+    message = "; ".join(f"{n}: {m}" for n, _, m in statuses)
+    metrics["T"] = cfg.T
+    metrics["rho_T"] = cfg.rho_T
+    metrics["solver"] = {"method": cfg.solver.method, "rtol": cfg.solver.rtol, "atol": cfg.solver.atol,
+                         "dt": cfg.solver.dt}
+    metrics["comparison"] = comparison_paragraph(metrics, cfg)
+    return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
+                     table=comparison_table(metrics, cfg) + "\n\n" + metrics["comparison"])
+
+
+def comparison_table(metrics: dict, cfg: Example2Config) -> str:
+    """The comparison table, one row per controller that ran."""
+
+    def f(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    head = (f"{'controller':<26} {'e(T)':>11} {'max|e|/rho':>10} {'max|e|,t>=T':>11} {'max|e|,15-20':>12}"
+            f" {'max|w1|,15-20':>13} {'|u(0)|':>8} {'max|u|':>8} {'int u^2':>9} {'status':>9}")
+    lines = [f"Example 2 (T = {cfg.T:g} s, horizon {cfg.t_final:g} s, rho_T = {cfg.rho_T:g}; solver "
+             f"{cfg.solver.method} rtol={cfg.solver.rtol:g})", head]
+    for name in CONTROLLERS:
+        m = metrics.get(name)
+        if m is None:
+            continue
+        lines.append(
+            f"{name:<26} {f(m['e_T'], '11.3e')} {m['max_ratio']:>10.4f} {f(m['max_e_after_T'], '11.3e')}"
+            f" {f(m['max_e_15_20'], '12.3e')} {f(m['max_w1_15_20'], '13.3e')} {m['u_0']:>8.4f} {m['u_max']:>8.3f}"
+            f" {f(m['energy'], '9.2f')} {m['status'][:9]:>9}"
+        )
+    lines.append("max|e|/rho: against each controller's own funnel (dsc has none: the paper's rho(t), for"
+                 " reference only); |u(0)|, max|u|, int u^2 over [0, horizon].")
+    return "\n".join(lines)
+
+
+def _yes(flag: bool) -> str:
+    return "yes" if flag else "NO"
+
+
+def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
+    """What the paper claims and what this run shows, claim by claim, computed from the metrics."""
+    p = metrics.get("proposed")
+    parts = []
+    if p is None:
+        return "Paper claims not checked: the proposed controller was not run."
+    if p["status"] != "completed":
+        return f"Paper claims not checked: the proposed controller did not complete ({p['message']})."
+    eT = abs(p["e_T"])
+    parts.append(f"(1) Paper: e(t) reaches the prescribed region within T and stays in the funnel. Ours: |e(T)| ="
+                 f" {eT:.3g} {'<=' if eT <= cfg.rho_T else '>'} rho_T = {cfg.rho_T:g} ({_yes(eT <= cfg.rho_T)}),"
+                 f" max |e|/rho = {p['max_ratio']:.3f} ({_yes(p['max_ratio'] < 1)}).")
+    wins = [p.get(f"max_e_{a:g}_{b:g}") for a, b in ((cfg.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0))]
+    if all(w is not None for w in wins):
+        dec = all(a > b for a, b in itertools.pairwise(wins))
+        parts.append(
+            "(2) Paper: e(t) then converges asymptotically to zero. Ours: max |e| on [T,5], [5,10], [10,15], [15,20] = "
+            + ", ".join(f"{w:.2e}" for w in wins)
+            + f"; decreasing window by window: {_yes(dec)}; the last window is {wins[-1] / cfg.rho_T:.1%} of rho_T."
+            " A 20 s run cannot show a limit; it shows whether the error keeps shrinking."
+        )
+    ww = [p.get(f"max_w1_{a:g}_{b:g}") for a, b in ((cfg.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0))]
+    d = metrics.get("dsc")
+    if all(w is not None for w in ww):
+        dec = all(a > b for a, b in itertools.pairwise(ww))
+        text = ("(3) Paper: the filter error w1 is driven to a small region within T and converges to zero. Ours:"
+                " max |w1| on the same windows = " + ", ".join(f"{w:.2e}" for w in ww)
+                + f"; decreasing: {_yes(dec)}.")
+        if d is not None and d.get("max_w1_15_20") is not None:
+            smaller = ww[-1] < d["max_w1_15_20"]
+            text += (f" Paper: with the DSC baseline it does not vanish. Ours: max |w1| on [15,20] = "
+                     f"{d['max_w1_15_20']:.2e} (dsc) vs {ww[-1]:.2e} (proposed), proposed/dsc = "
+                     f"{ww[-1] / d['max_w1_15_20']:.3g}.")
+        else:
+            smaller = True
+        text += (" Claim reproduced: " + ("yes." if dec and smaller else
+                                          "NO (w1 does not shrink under the proposed law within the horizon"
+                                          + ("" if smaller else ", and it is larger than under the DSC baseline")
+                                          + "; our reading: once eps(t) is small the virtual control alpha1 is nearly"
+                                          " discontinuous and the filter output cannot follow it)."))
+        parts.append(text)
+    if d is not None and d["status"] == "completed" and d["max_e_15_20"] is not None and p["max_e_15_20"]:
+        parts.append(
+            f"(4) Paper: the DSC baseline keeps a persistent tracking error. Ours: max |e| on [15,20] = "
+            f"{d['max_e_15_20']:.2e} (dsc) vs {p['max_e_15_20']:.2e} (proposed), ratio "
+            f"{d['max_e_15_20'] / p['max_e_15_20']:.3g}; dsc |e(T)| = {abs(d['e_T']):.3g}."
+        )
+        less = p["u_0"] < d["u_0"]
+        parts.append(
+            f"(5) Paper: the proposed law needs less initial control effort. Ours: |u(0)| = {p['u_0']:.3g} (proposed)"
+            f" vs {d['u_0']:.3g} (dsc): {_yes(less)}; max |u| {p['u_max']:.3g} vs {d['u_max']:.3g}; int u^2 "
+            f"{p['energy']:.4g} vs {d['energy']:.4g}."
+        )
+    parts.append(f"(6) Paper: the estimates remain bounded. Ours: max |estimate| = {p['estimates_max']:.3g},"
+                 f" final (theta1, theta2, gamma1) = ({', '.join(f'{v:.3g}' for v in p['estimates_final'])}).")
+    ms = p["max_abs_states"]
+    parts.append(f"(7) Paper: states, xi and r stay bounded. Ours: max |xi| = {ms['xi']:.3g}, |x1| = {ms['x1']:.3g},"
+                 f" |x2| = {ms['x2']:.3g}, r = {ms['r']:.3g}.")
+    if p["max_e_15_20"] is None:
+        return " ".join(parts)
+    abl = []
+    for name, what in (("ablation-constant-leakage", "constant leakage (sigma2 = sigma1)"),
+                       ("ablation-exp-funnel", "exponential funnel"),
+                       ("ablation-constant-rate", "constant rate (sigma1 = sigma_bar)")):
+        a = metrics.get(name)
+        if a is None:
+            continue
+        if a["status"] != "completed":
+            abl.append(f"{what}: did not complete ({a['status']})")
+            continue
+        abl.append(f"{what}: |e(T)| {abs(a['e_T']):.3g}, max |e| on [15,20] {a['max_e_15_20']:.2e}"
+                   f" ({a['max_e_15_20'] / p['max_e_15_20']:.3g}x proposed), |u(0)| {a['u_0']:.3g}"
+                   f" ({a['u_0'] / p['u_0']:.3g}x), max |u| {a['u_max']:.3g}, int u^2 {a['energy']:.4g}")
+    if abl:
+        parts.append("(8) Ablations, against the proposed law (|e(T)| " f"{eT:.3g}, max |e| on [15,20] "
+                     f"{p['max_e_15_20']:.2e}, |u(0)| {p['u_0']:.3g}, max |u| {p['u_max']:.3g}, int u^2 "
+                     f"{p['energy']:.4g}): " + "; ".join(abl) + ".")
+    return " ".join(parts)
+
+
+EX2 = Scenario(
+    name="paper-ex2",
+    summary="The paper's Example 2 (unmodeled dynamics): proposed controller, DSC and PPC baselines, ablations",
+    config_type=Example2Config,
+    run=run_example2,
+)
