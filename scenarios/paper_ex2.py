@@ -30,6 +30,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -116,12 +117,12 @@ class BaselineConfig:
     k, a, iota, sigma and eta have one entry per step (n = 2); tau is the filter time constant [s].
     """
 
-    k: tuple[float, ...] = (10.0, 10.0)
-    a: tuple[float, ...] = (1.0, 1.0)
-    tau: float = 0.02
-    iota: tuple[float, ...] = (0.5, 0.5)
-    sigma: tuple[float, ...] = (0.1, 0.1)
-    eta: tuple[float, ...] = (0.1, 0.1)
+    k: tuple[float, ...] = (10.0, 10.0)  # constant feedback gains k_i [1/s]
+    a: tuple[float, ...] = (1.0, 1.0)  # Young's constants a_i of the adaptive bound
+    tau: float = 0.02  # s, linear filter time constant τ
+    iota: tuple[float, ...] = (0.5, 0.5)  # adaptation gains ι_i
+    sigma: tuple[float, ...] = (0.1, 0.1)  # standard (constant) σ-modification gains
+    eta: tuple[float, ...] = (0.1, 0.1)  # η_i of the robust terms ν tanh(κ s ν/η)
 
     def __post_init__(self):
         for name in ("k", "a", "iota", "sigma", "eta"):
@@ -139,33 +140,33 @@ class BaselineConfig:
 class Example2Config:
     """Example 2 of the paper. Units: seconds; states dimensionless."""
 
-    controllers: tuple[str, ...] = CONTROLLERS
+    controllers: tuple[str, ...] = CONTROLLERS  # which of the six controllers to run
     # --- the paper's controller parameters
     T: float = 0.5  # prescribed time [s]
-    sigma_bar: float = 100.0
+    sigma_bar: float = 100.0  # σ̄, final value of the rate function
     varsigma_z: tuple[float, ...] = (5.0, 5.0)  # ς_z1, ς_z2
-    varsigma_omega: float = 1.0
+    varsigma_omega: float = 1.0  # ς_ω, filter gain
     epsilon_rate: float = 0.3  # ε(t) = exp(−0.3 t)
-    upsilon_sigma: float = 0.2
-    iota_gamma: float = 0.1
-    iota_theta: float = 0.05
-    rho_0: float = 0.5
-    rho_T: float = 0.02
+    upsilon_sigma: float = 0.2  # υ_σ, shape of σ(t)
+    iota_gamma: float = 0.1  # ι_γ, adaptation gain
+    iota_theta: float = 0.05  # ι_ϑ, adaptation gain
+    rho_0: float = 0.5  # ρ(0)
+    rho_T: float = 0.02  # ρ(t ≥ T)
     # --- choices the paper does not state
-    upsilon_rho: float = 1.0
+    upsilon_rho: float = 1.0  # υ_ρ, shape of ρ(t) (unstated in the paper)
     g_lower: tuple[float, ...] = (1.0, 2.0)  # 1 + x1² ≥ 1, 3 − cos(x1 x2) ≥ 2
-    r0: float = 0.0
-    theta_hat0: float = 0.0
-    gamma_hat0: float = 0.0
+    r0: float = 0.0  # r(0) (unstated)
+    theta_hat0: float = 0.0  # ϑ̂_i(0) (unstated)
+    gamma_hat0: float = 0.0  # γ̂_1(0) (unstated)
     t_final: float = 20.0  # horizon [s]
     # --- the plant and its dynamic signal (the paper)
     x0: tuple[float, ...] = (0.1, 0.2, 0.1)  # (ξ, x1, x2)(0)
     dynamic_c_bar: float = 1.0  # ṙ = −c̄ r + Ῡ(x1) + d
     dynamic_upsilon: float = 2.5  # Ῡ(x1) = 2.5 x1⁴
-    dynamic_d: float = 0.625
+    dynamic_d: float = 0.625  # d of the dynamic signal
     # --- exponential funnel of ppc-exp and ablation-exp-funnel: ρ = (ρ0 − ρT) e^{−lt} + ρT with
     #     l = −ln(exp_funnel_residual)/T, i.e. that fraction of the drop ρ0 − ρT is left at t = T
-    exp_funnel_residual: float = 0.01
+    exp_funnel_residual: float = 0.01  # fraction of ρ0 − ρT left at T by the exponential funnels
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
     output_dt: float = 1e-3  # sampling of the saved series [s]
     solver: SolverConfig = field(default_factory=lambda: FAST_SOLVER)
@@ -478,9 +479,62 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
     return " ".join(parts)
 
 
+def record_example2(out: RunOutput, path: Path, recording_id: str, spawn: bool) -> None:
+    """The signals of the paper's Figs. 2-4 for every controller in one recording, baselines beside the
+    proposed law: e with ρ, x₁ with y_d, x₂, u, ξ and r, ω₁, the estimates, σ₁ and σ₂; events."""
+    import rerun.blueprint as rrb
+
+    from scenarios.recording import PALETTE, Recording
+
+    names = [k.split("/")[0] for k in out.timeseries if k.endswith("/t") and "/" in k]
+    views = [("/e", "e(t) and the paper's ±rho(t)"), ("/x1", "x1(t) and y_d(t)"), ("/x2", "x2(t)"),
+             ("/u", "control u(t)"), ("/dyn", "xi(t) and dynamic signal r(t)"), ("/w1", "filter error omega_1(t)"),
+             ("/estimates", "estimates theta_hat_1, theta_hat_2, gamma_hat_1"), ("/gains", "sigma1(t), sigma2(t)")]
+    tsv = [rrb.TimeSeriesView(origin=o, name=n, plot_legend=rrb.PlotLegend(visible=True)) for o, n in views]
+    bp = rrb.Blueprint(
+        rrb.Horizontal(rrb.Vertical(*tsv[:4]),
+                       rrb.Vertical(*tsv[4:], rrb.TextLogView(origin="/events", name="events"))),
+        rrb.TimePanel(timeline="sim_time"), collapse_panels=True,
+    )
+    with Recording(path, "pptc-paper-ex2", recording_id, blueprint=bp, spawn=spawn) as rec:
+        for j, name in enumerate(names):
+            ts = {k.split("/", 1)[1]: v for k, v in out.timeseries.items() if k.startswith(name + "/")}
+            t = ts["t"]
+            col = [PALETTE[j % len(PALETTE)]]
+            rec.series(f"/e/{name}", t, ts["e"], names=f"e, {name}", colors=col)
+            rec.series(f"/x1/{name}", t, ts["x1"], names=f"x1, {name}", colors=col)
+            rec.series(f"/x2/{name}", t, ts["x2"], names=f"x2, {name}", colors=col)
+            rec.series(f"/u/{name}", t, ts["u"], names=f"u, {name}", colors=col)
+            rec.series(f"/dyn/r/{name}", t, ts["r"], names=f"r, {name}", colors=col)
+            rec.series(f"/dyn/xi/{name}", t, ts["xi"], names=f"xi, {name}", colors=col, width=1.0)
+            rec.series(f"/w1/{name}", t, ts["w1"], names=f"omega_1, {name}", colors=col)
+            for est in ("theta_hat1", "theta_hat2", "gamma_hat1"):
+                if est in ts:
+                    rec.series(f"/estimates/{name}/{est}", t, ts[est], names=f"{est}, {name}", colors=col)
+            if "sigma1" in ts:
+                rec.series(f"/gains/{name}", t, np.column_stack([ts["sigma1"], ts["sigma2"]]),
+                           names=[f"sigma1, {name}", f"sigma2, {name}"], colors=col * 2)
+            m = out.metrics.get(name, {})
+            level = "info" if m.get("status") == "completed" else "error"
+            rec.event(t[-1], f"{name}: run finished, status {m.get('status')}", level)
+            if name == "proposed":
+                rec.funnel("/e/funnel", t, ts["rho"])
+                rec.series("/x1/y_d", t, 0.5 * (np.sin(t) + np.sin(0.5 * t)), names="y_d", colors=[(0, 0, 0)])
+                margin = 1.0 - np.abs(ts["e"]) / ts["rho"]
+                low = np.flatnonzero(margin < 0.05)
+                if low.size:
+                    rec.event(t[low[0]], f"{name}: funnel margin below 5 %", "warn")
+        T = out.metrics.get("T")
+        if T is not None:
+            rec.event(T, f"prescribed time T = {T:g} s reached")
+
+
 EX2 = Scenario(
     name="paper-ex2",
     summary="The paper's Example 2 (unmodeled dynamics): proposed controller, DSC and PPC baselines, ablations",
     config_type=Example2Config,
     run=run_example2,
+    record=record_example2,
+    controllers=CONTROLLERS,
+    select_controller=lambda name: [f'controllers=["{name}"]'],
 )

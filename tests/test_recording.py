@@ -113,3 +113,22 @@ def test_recording_of_a_failing_run_holds_the_failure(tmp_path):
     assert any("torque saturation" in e for _, e in ev)
     t, e = series(path, "/att/err/z/e")
     assert t[-1] == pytest.approx(t_end) and e.shape[0] == out.timeseries["t"].size
+
+
+def test_example2_recording_has_every_controller_beside_the_proposed_one(tmp_path):
+    from scenarios.config import apply_overrides
+    from scenarios.paper_ex2 import Example2Config, record_example2, run_example2
+
+    cfg = apply_overrides(Example2Config(), ["t_final=1.0", 'controllers=["proposed", "dsc"]'])
+    out = run_example2(cfg, RunContext(quiet=True))
+    path = tmp_path / "ex2.rrd"
+    record_example2(out, path, "ex2", spawn=False)
+    paths = set(entity_paths(path))
+    for name in ("proposed", "dsc"):
+        for e in ("/e/", "/x1/", "/x2/", "/u/", "/dyn/r/", "/dyn/xi/", "/w1/", "/estimates/"):
+            assert any(p.startswith(e + name) for p in paths), (e, name)
+    assert {"/e/funnel", "/x1/y_d", "/gains/proposed", "/events"} <= paths
+    t, e = series(path, "/e/proposed")
+    assert np.array_equal(e[:, 0], out.timeseries["proposed/e"])
+    _, yd = series(path, "/x1/y_d")
+    assert np.allclose(yd[:, 0], 0.5 * (np.sin(t) + np.sin(0.5 * t)))
