@@ -1,0 +1,293 @@
+"""Monte Carlo campaigns: seeds, batch = one at a time, resume after a kill, executors, bad specs.
+
+Tiny campaigns (31 s slews, 50 ms control, 4 samples) keep the file under a minute on 2 cores.
+"""
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scenarios.cli import main
+from scenarios.config import ConfigError, field_comments, load_toml, to_toml
+from scenarios.montecarlo import (
+    CampaignError,
+    MonteCarloConfig,
+    campaign_header,
+    draw_sample,
+    max_relative_difference,
+    read_rows,
+    rerun_sample,
+    resolve_campaign,
+    run_campaign,
+    run_sample_batch,
+)
+
+TINY = ["scenario.t_final=31.0", "scenario.control.period=0.05"]
+PPTC = str(Path(sys.executable).with_name("pptc"))
+# run_attitude_batch places satellite k at x = 20 k m; MuJoCo's rounding then depends on the position
+# (1e-17 in one step), which the closed loop amplifies to ~1e-10 relative in the metrics. Position 0
+# of a batch equals the run alone exactly.
+POSITION_RTOL = 1e-8
+
+
+def tiny(samples=4, extra=()):
+    return resolve_campaign("slew", None, TINY + list(extra), samples, None)
+
+
+def cli_args(out, *extra, samples=4):
+    sets = [a for s in TINY for a in ("--set", s)]
+    return ["montecarlo", "slew", "--samples", str(samples), "--batch", "2", *sets, "--out", str(out), "--quiet",
+            *extra]
+
+
+def table(rows):
+    """The rows without their wall times (the only part that may differ between identical runs)."""
+    return {i: {k: v for k, v in r.items() if k != "timing"} for i, r in rows.items()}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mc") / "ref"
+    summary = run_campaign("slew", tiny(), out, batch=2, record_worst=True)
+    rows, _ = read_rows(out)
+    return out, summary, rows
+
+
+def test_draws_depend_only_on_seed_and_index():
+    c = tiny()
+    a, b = draw_sample(c, 3), draw_sample(c, 3)
+    assert a.drawn == b.drawn and a.params == b.params and a.inertia_scale == b.inertia_scale
+    assert draw_sample(c, 4).drawn != a.drawn
+    assert draw_sample(tiny(extra=["seed=7"]), 3).drawn != a.drawn
+    # each dispersion group has its own stream: switching the panels off leaves the inertia draw alone
+    no_panels = draw_sample(tiny(extra=["dispersion.panels.stiffness_pct=0.0"]), 3).drawn
+    assert no_panels["hub_Jxx_kgm2"] == a.drawn["hub_Jxx_kgm2"]
+    assert no_panels["panel_pos_y_stiffness_Nm_rad"] == 6740.0
+
+
+def test_draws_follow_the_declared_dispersion():
+    from scenarios.attitude_control import locked_inertia_B
+    from scenarios.montecarlo import nominal_spacecraft
+
+    c = tiny()
+    nominal = nominal_spacecraft(c.scenario)
+    J_nom = np.diag(locked_inertia_B(nominal))
+    samples = [draw_sample(c, i, nominal) for i in range(300)]
+    jxx = np.array([s.drawn["hub_Jxx_kgm2"] for s in samples])
+    jxy = np.array([s.drawn["hub_Jxy_kgm2"] for s in samples])
+    k = np.array([s.drawn["panel_neg_y_stiffness_Nm_rad"] for s in samples])
+    assert 900 * 0.8 <= jxx.min() < 900 * 0.82 and 900 * 1.18 < jxx.max() <= 900 * 1.2  # uniform ±20 %
+    assert np.abs(jxy).max() <= 0.05 * 600 and np.abs(jxy).max() > 0.045 * 600  # ±5 % of the smallest moment
+    assert 6740 * 0.7 <= k.min() < 6740 * 0.73 and 6740 * 1.27 < k.max() <= 6740 * 1.3
+    for s in samples[:20]:  # the controller's J0 keeps the nominal principal moments
+        J0 = locked_inertia_B(s.params) @ np.diag(s.inertia_scale)
+        assert np.allclose(np.diag(J0), J_nom, rtol=1e-12)
+    normal = tiny(extra=['dispersion.inertia.distribution="normal"',
+                         "dispersion.inertia.principal_pct=[10.0, 10.0, 10.0]"])
+    d = np.array([draw_sample(normal, i, nominal).drawn["hub_Jzz_kgm2"] / 600 - 1 for i in range(300)])
+    assert np.abs(d).max() <= 0.3 + 1e-12 and 0.08 < d.std() < 0.12  # 1σ = 10 %, truncated at ±3σ
+
+
+def test_batch_equals_one_at_a_time():
+    c = tiny()
+    batch = run_sample_batch(c, [0, 1, 2])
+    alone = [rerun_sample(c, row["index"])[0] for row in batch]
+    for a, b in zip(alone, batch, strict=True):
+        assert a["params"] == b["params"] and a["status"] == b["status"] and a["criteria"] == b["criteria"]
+        assert max_relative_difference(a["metrics"], b["metrics"]) <= POSITION_RTOL
+    assert alone[0]["metrics"] == batch[0]["metrics"]  # position 0 of the batch: bit for bit
+
+
+def test_summary_has_pass_rates_percentiles_and_the_worst(reference):
+    out, summary, rows = reference
+    assert summary["status"] == "completed" and summary["done"] == 4
+    assert summary["pass_rate"]["count"] == 4 and summary["pass_rate"]["rate"] == 1.0
+    assert 0.4 < summary["pass_rate"]["lower_95"] < 0.5  # Clopper–Pearson: 0.05^(1/4)
+    assert summary["pass_rate"]["met"]  # the rate (1.0) reaches required_pass_rate; the bound says how little 4 show
+    margins = {i: r["metrics"]["funnel_margin_min"] for i, r in rows.items()}
+    m = summary["metrics"]["funnel_margin_min"]
+    assert m["n"] == 4 and m["min"] == min(margins.values()) and m["p50"] == float(np.median(list(margins.values())))
+    assert [w["index"] for w in summary["worst"]] == sorted(margins, key=margins.get)
+    assert summary["worst"][0]["params"] == rows[summary["worst"][0]["index"]]["params"]
+    assert set(summary["parameters_drawn"]) >= {"hub_Jxx_kgm2", "inertia_error_z", "panel_pos_y_damping_Nms_rad"}
+    assert json.loads((out / "summary.json").read_text())["pass_rate"] == summary["pass_rate"]
+    rec = summary["worst_recording"]
+    assert rec["matches_table"] and rec["index"] == summary["worst"][0]["index"]
+    from tests.rrd import entity_paths
+
+    assert "/att/err/x/e" in entity_paths(rec["recording"])
+
+
+def test_resume_after_a_killed_run(reference, tmp_path):
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([PPTC, *cli_args(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 60
+    while time.time() < deadline and proc.poll() is None:
+        if (out / "samples.jsonl").exists() and (out / "samples.jsonl").read_bytes().count(b"\n") >= 2:
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    before, _ = read_rows(out)
+    assert 2 <= len(before) < 4, "the run was not killed mid-campaign"
+    assert main(cli_args(out)) == 0
+    after, _ = read_rows(out)
+    assert table(after) == table(reference[2])  # same batches, same numbers
+    assert json.loads((out / "summary.json").read_text())["status"] == "completed"
+
+
+def test_resume_drops_a_partial_last_line(reference, tmp_path):
+    out = tmp_path / "cut"
+    shutil.copytree(reference[0], out)
+    data = (out / "samples.jsonl").read_bytes()
+    lines = data.splitlines(keepends=True)
+    (out / "samples.jsonl").write_bytes(b"".join(lines[:2]) + lines[2][: len(lines[2]) // 2])
+    assert sorted(read_rows(out)[0]) == [0, 1]
+    summary = run_campaign("slew", tiny(), out, batch=2)
+    rows, good = read_rows(out)
+    assert table(rows) == table(reference[2]) and good == (out / "samples.jsonl").stat().st_size
+    assert summary["done"] == 4
+
+
+def test_a_folder_with_another_campaign_is_refused(reference, tmp_path, capsys):
+    out = tmp_path / "other"
+    shutil.copytree(reference[0], out)
+    assert main(cli_args(out, "--set", "dispersion.inertia.products_pct=2.0")) == 2
+    err = capsys.readouterr().err
+    assert "different campaign" in err and "dispersion.inertia.products_pct = 5.0 in the folder, 2.0 now" in err
+    assert main(cli_args(out, "--seed", "3")) == 2
+    assert "seed = 0 in the folder, 3 now" in capsys.readouterr().err
+    # more samples of the same campaign are a resume, not another campaign
+    assert main(cli_args(out, samples=5)) == 0
+    rows, _ = read_rows(out)
+    assert sorted(rows) == [0, 1, 2, 3, 4] and table({i: rows[i] for i in range(4)}) == table(reference[2])
+
+
+def test_process_pool_gives_the_same_table(reference, tmp_path):
+    run_campaign("slew", tiny(), tmp_path, batch=2, workers=2)
+    assert table(read_rows(tmp_path)[0]) == table(reference[2])
+
+
+def test_dask_local_cluster_gives_the_same_table(reference, tmp_path):
+    pytest.importorskip("distributed")
+    summary = run_campaign("slew", tiny(), tmp_path, batch=2, workers=2, executor="dask")
+    assert summary["execution"]["executor"] == "dask"
+    assert table(read_rows(tmp_path)[0]) == table(reference[2])
+
+
+def test_only_reruns_one_sample_alone(reference, tmp_path, capsys):
+    out = tmp_path / "only"
+    shutil.copytree(reference[0], out)
+    assert main(cli_args(out, "--only", "2")) == 0
+    s = json.loads((out / "sample-2" / "summary.json").read_text())
+    assert s["matches_table"] and s["metrics"] == reference[2][2]["metrics"]  # position 0 of its batch
+    assert (out / "sample-2" / "recording.rrd").stat().st_size > 10_000
+
+
+def test_failing_samples_are_listed_with_their_parameters(tmp_path):
+    out = tmp_path / "fail"
+    assert main(cli_args(out, "--set", "scenario.precision_deg=0.0004", samples=2)) == 1  # exit 1: rate not met
+    s = json.loads((out / "summary.json").read_text())
+    rows, _ = read_rows(out)
+    failing = sorted(i for i, r in rows.items() if not r["pass"])
+    assert failing and sorted(f["index"] for f in s["failures"]) == failing
+    for f in s["failures"]:
+        assert "precision_after_T" in f["failed_criteria"] and f["params"] == rows[f["index"]]["params"]
+        assert "funnel_kept" not in f["failed_criteria"]
+        assert f["metrics"]["max_pointing_error_after_T_deg"] > 0.0004
+
+
+@pytest.mark.parametrize("override, words", [
+    ("dispersion.inertia.principal_pct=[120.0, 0.0, 0.0]", ["dispersion.inertia", "principal_pct[0] = 120.0"]),
+    ("dispersion.inertia.principal_pct=[20.0, 20.0]", ["dispersion.inertia", "principal_pct", "3 entries"]),
+    ('dispersion.inertia.distribution="gaussian"', ["dispersion.inertia.distribution", "'gaussian'"]),
+    ("dispersion.panels.stiffness_pct=-5.0", ["dispersion.panels", "stiffness_pct = -5.0"]),
+    ('dispersion.panels.distribution="normal"', []),  # 30 % at 1σ: fine
+    ("dispersion.panels.damping_pct=40.0", []),
+    ("dispersion.initial.attitude_deg=0.5", ["dispersion.initial", "attitude_deg = 0.5", "not supported yet"]),
+    ("dispersion.disturbance.amplitude_pct=10.0", ["amplitude_pct = 10.0", "nothing to scale"]),
+    ('pass_criteria=["funnel"]', ["pass_criteria", "'funnel'", "funnel_kept"]),
+    ("dispersion.inertia.products_pct=true", ["dispersion.inertia.products_pct", "True"]),
+])
+def test_bad_dispersion_specs_name_the_key_and_the_value(override, words):
+    if not words:
+        tiny(extra=[override])
+        return
+    with pytest.raises(ConfigError) as exc:
+        tiny(extra=[override])
+    for w in words:
+        assert w in str(exc.value)
+
+
+def test_normal_spread_too_wide_and_unphysical_hubs_are_errors(tmp_path, capsys):
+    with pytest.raises(ConfigError, match=r"3·stiffness_pct must be < 100 %"):
+        tiny(extra=['dispersion.panels.distribution="normal"', "dispersion.panels.stiffness_pct=40.0"])
+    wide = tiny(extra=["dispersion.inertia.principal_pct=[90.0, 0.0, 90.0]"], samples=50)
+    with pytest.raises(CampaignError, match=r"dispersion.inertia .*principal_pct = \[90.0, 0.0, 90.0\].* sample \d+ "
+                                            r"draws a non-physical hub.*triangle inequality"):
+        run_campaign("slew", wide, tmp_path / "x")
+    assert not (tmp_path / "x").exists()  # nothing was run or written
+    assert main(cli_args(tmp_path / "y", "--set", "dispersion.inertia.principal_pct=[90.0, 0.0, 90.0]",
+                         samples=50)) == 2
+    assert "non-physical hub" in capsys.readouterr().err
+    assert main(["montecarlo", "open-loop", "--out", str(tmp_path / "z")]) == 2
+    assert "available: slew, slew3d, track" in capsys.readouterr().err
+
+
+def test_campaign_file_is_complete_and_current():
+    from scenarios.cli import CONFIG_DIR
+
+    path = CONFIG_DIR / "montecarlo-slew.toml"
+    assert load_toml(MonteCarloConfig, path) == MonteCarloConfig()
+    assert path.read_text() == to_toml(MonteCarloConfig(), header=campaign_header("slew"), comments=True), (
+        f"{path} is stale: regenerate it with scenarios.montecarlo.write_campaign_file()")
+    import dataclasses
+
+    from scenarios.montecarlo import DispersionConfig
+
+    for cls in (MonteCarloConfig, DispersionConfig, *(type(getattr(DispersionConfig(), f.name)) for f in
+                                     dataclasses.fields(DispersionConfig))):
+        assert set(field_comments(cls)) >= {f.name for f in dataclasses.fields(cls)}, cls.__name__
+
+
+def test_disturbance_and_gyro_bias_dispersions():
+    c = tiny(extra=["scenario.disturbance.amplitude_B=[0.0, 0.0, 0.2]", "scenario.disturbance.frequency=0.5",
+                    "dispersion.disturbance.amplitude_pct=50.0", "dispersion.disturbance.random_phase=true",
+                    "dispersion.sensors.gyro_bias=1e-5"])
+    draws = [draw_sample(c, i) for i in range(100)]
+    scale = np.array([s.drawn["disturbance_scale"] for s in draws])
+    assert 0.5 <= scale.min() < 0.6 and 1.4 < scale.max() <= 1.5
+    for s in draws[:10]:
+        d = s.params.disturbance
+        assert d.amplitude_B[2] == pytest.approx(0.2 * s.drawn["disturbance_scale"], rel=1e-15)
+        assert all(0.0 <= ph < 2 * np.pi for ph in d.phase) and d.frequency == 0.5
+    bias = np.array([s.params.sensors.gyro.bias_B for s in draws])
+    assert 0.7e-5 < bias.std() < 1.3e-5 and np.abs(bias).max() <= 3e-5
+
+
+def test_sensor_noise_runs_one_at_a_time_and_reproduces(tmp_path):
+    from scenarios.montecarlo import effective_batch
+
+    c = tiny(samples=2, extra=["scenario.sensors.gyro_noise=1e-6", "scenario.sensors.star_tracker_noise=1e-6"])
+    b, why = effective_batch(c, 50)
+    assert b == 1 and "noise" in why  # sat_model draws a batch's noise by position (see docs/montecarlo.md)
+    run_campaign("slew", c, tmp_path, batch=50)
+    rows, _ = read_rows(tmp_path)
+    assert rows[0]["params"]["sensor_noise_seed"] != rows[1]["params"]["sensor_noise_seed"]
+    assert rerun_sample(c, 1)[0]["metrics"] == rows[1]["metrics"]
+    assert rows[0]["metrics"] != run_sample_batch(tiny(samples=2), [0])[0]["metrics"]  # the noise acts
+
+
+def test_help_names_every_option():
+    p = subprocess.run([PPTC, "montecarlo", "--help"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "usage: pptc montecarlo" in p.stdout
+    for option in ("--samples", "--seed", "--workers", "--executor", "--batch", "--out", "--set", "--record-worst",
+                   "--only"):
+        assert option in p.stdout
