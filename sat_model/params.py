@@ -338,11 +338,17 @@ class Gyro:
 
 @dataclass(frozen=True)
 class Sensors:
-    """Star tracker and gyro; ``seed`` seeds the noise (satellite ``i`` of a batch uses stream ``i``)."""
+    """Star tracker and gyro; ``seed`` seeds the noise.
+
+    ``stream`` picks the noise stream of ``SeedSequence(seed, spawn_key=(stream,))``; None: satellite
+    ``i`` of a batch uses stream ``i`` (so a Monte Carlo sample can pin its noise to itself, not to
+    its position in a batch).
+    """
 
     star_tracker: StarTracker = field(default_factory=StarTracker)
     gyro: Gyro = field(default_factory=Gyro)
     seed: int = 0
+    stream: int | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.star_tracker, StarTracker):
@@ -353,6 +359,11 @@ class Sensors:
         if seed < 0:
             raise ValueError(f"sensors.seed must be >= 0, got {self.seed!r}")
         _set(self, "seed", seed)
+        if self.stream is not None:
+            stream = v.integer("sensors.stream", self.stream)
+            if stream < 0:
+                raise ValueError(f"sensors.stream must be >= 0, got {self.stream!r}")
+            _set(self, "stream", stream)
 
 
 @dataclass(frozen=True)
@@ -533,14 +544,15 @@ def _from_mapping(data: Mapping[str, Any], source: str) -> SatelliteParams:
     actuator = _actuator(top["actuator"], f"{source} [actuator]")
     sensors = Sensors()
     if "sensors" in top:
-        st = _table(top["sensors"], f"{source} [sensors]", {"star_tracker", "gyro", "seed"}, set())
+        st = _table(top["sensors"], f"{source} [sensors]", {"star_tracker", "gyro", "seed", "stream"}, set())
         kw: dict[str, Any] = {}
         if "star_tracker" in st:
             kw["star_tracker"] = _build(StarTracker, st["star_tracker"], f"{source} [sensors.star_tracker]")
         if "gyro" in st:
             kw["gyro"] = _build(Gyro, st["gyro"], f"{source} [sensors.gyro]")
-        if "seed" in st:
-            kw["seed"] = st["seed"]
+        for key in ("seed", "stream"):
+            if key in st:
+                kw[key] = st[key]
         try:
             sensors = Sensors(**kw)
         except (TypeError, ValueError) as exc:

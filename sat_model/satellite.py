@@ -305,7 +305,8 @@ class SatelliteBatch:
         self._u_cmd = np.zeros((n, w))
         self._u_applied = np.zeros((n, w))
         self._rngs = [
-            np.random.default_rng(np.random.SeedSequence(pp.sensors.seed, spawn_key=(i,)))
+            np.random.default_rng(np.random.SeedSequence(
+                pp.sensors.seed, spawn_key=(i if pp.sensors.stream is None else pp.sensors.stream,)))
             for i, pp in enumerate(self.params)
         ]
         self._warnings0 = d.warning.number[_BAD_STATE_WARNINGS].tobytes()

@@ -15,7 +15,7 @@ precision, and which parameters break it. ``docs/montecarlo.md`` has the whole s
   per finished sample, fsync'ed per batch; a rerun resumes), ``summary.json``, ``worst/``.
 
 What a dispersion changes is the TRUE spacecraft; the controller keeps the nominal locked inertia
-(see :func:`draw_sample` for what that means with today's ``run_attitude_batch``).
+J0 = J_locked,nominal · diag(uncertainty.inertia_scale) (``run_attitude_batch(nominal_inertia=...)``).
 """
 
 from __future__ import annotations
@@ -333,12 +333,9 @@ def _sensors_have_stream() -> bool:
 def draw_sample(campaign: MonteCarloConfig, index: int, nominal=None) -> Sample:
     """Draw sample ``index`` of ``campaign`` from its own seed: the same (S, index) always gives the same sample.
 
-    The controller's nominal inertia. ``run_attitude_batch`` builds J0 = J_locked,true·diag(scale);
-    the scale is chosen so that diag(J0) = diag(J_locked,nominal)·scenario.uncertainty.inertia_scale,
-    i.e. the controller's principal moments are the nominal ones and the truth is dispersed. Its
-    off-diagonal entries are then J_true,ij·scale_j, so the products of inertia drawn in the truth are
-    known to the controller up to the scale (a ``J0`` argument to run_attitude_batch would remove
-    this; see docs/montecarlo.md).
+    ``inertia_scale`` records the per-axis ratio diag(J0)/diag(J_locked,true) of the sample (the
+    inertia error the controller does not know); the run itself passes the nominal J0 to
+    ``run_attitude_batch`` (``nominal_inertia``), so the drawn products of inertia are unknown to it.
 
     Raises
     ------
@@ -448,11 +445,17 @@ def _row(campaign: MonteCarloConfig, sample: Sample, out, batch_size: int, wall_
 
 
 def _simulate(campaign: MonteCarloConfig, samples: Sequence[Sample]) -> list:
+    # The controller knows the nominal spacecraft only: J0 = J_locked,nominal · diag(uncertainty.inertia_scale),
+    # the same for every sample (products of inertia drawn in the truth are unknown to it).
+    from scenarios.attitude_control import locked_inertia_B
     from scenarios.registry import RunContext
     from scenarios.slew import run_attitude_batch
 
+    scale = np.diag(campaign.scenario.uncertainty.inertia_scale)
+    J0 = locked_inertia_B(nominal_spacecraft(campaign.scenario)) @ scale
     outs = run_attitude_batch(campaign.scenario, [s.params for s in samples],
-                              np.array([s.inertia_scale for s in samples]), RunContext(quiet=True))
+                              np.array([s.inertia_scale for s in samples]), RunContext(quiet=True),
+                              nominal_inertia=np.repeat(J0[None], len(samples), axis=0))
     if any(o.status == "interrupted" for o in outs):
         raise KeyboardInterrupt
     return outs

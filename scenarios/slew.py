@@ -231,18 +231,28 @@ class _Timer:
 
 
 def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_scale: np.ndarray,
-                       ctx: RunContext) -> list[RunOutput]:
+                       ctx: RunContext, *, nominal_inertia: np.ndarray | None = None,
+                       initial_sigma_BN: np.ndarray | None = None,
+                       initial_omega_BN_B: np.ndarray | None = None) -> list[RunOutput]:
     """Run the maneuver of ``cfg`` for N satellites at once (one MuJoCo model, one controller of 3N chains).
 
-    ``params[k]`` is satellite k's true spacecraft and ``inertia_scale[k]`` the factors of its nominal
-    J0 = J_locked,k · diag(inertia_scale[k]). A satellite whose funnel breaks (or whose command goes
-    non-finite) keeps its data up to that step and gets zero torque from then on; the others go on.
-    Results equal N separate runs with the same parameters (the batch shares nothing but arrays).
+    ``params[k]`` is satellite k's true spacecraft. The controller's nominal inertia is
+    ``nominal_inertia[k]`` (N, 3, 3) when given, else J0 = J_locked,k · diag(inertia_scale[k]).
+    ``initial_sigma_BN`` and ``initial_omega_BN_B`` (N, 3) set the initial hub state (default: at rest
+    at N). A satellite whose funnel breaks (or whose command goes non-finite) keeps its data up to that
+    step and gets zero torque from then on; the others go on. The satellites share one model but
+    never touch (all at the origin: MuJoCo's rounding then does not depend on the batch position),
+    so results equal N separate runs with the same parameters.
     """
     n_sat = len(params)
     batch = SatelliteBatch(params, options=PhysicsOptions(integrator=cfg.physics.integrator,
-                                                          timestep=cfg.physics.timestep))
-    J0 = np.stack([locked_inertia_B(p) @ np.diag(sc) for p, sc in zip(params, inertia_scale, strict=True)])
+                                                          timestep=cfg.physics.timestep), spacing=0.0)
+    if nominal_inertia is not None:
+        J0 = np.asarray(nominal_inertia, dtype=float)
+        if J0.shape != (n_sat, 3, 3):
+            raise ValueError(f"nominal_inertia must have shape ({n_sat}, 3, 3), got {J0.shape}")
+    else:
+        J0 = np.stack([locked_inertia_B(p) @ np.diag(sc) for p, sc in zip(params, inertia_scale, strict=True)])
     ref_fn = build_reference(cfg.reference)
     # pointing error: to the final target of a slew; to the moving reference when tracking
     target = None
@@ -253,7 +263,8 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
     funnel = pp.ctrl.design.funnel  # the pptc funnel, also the yardstick of the baselines
     mrp = MRPFeedback(K=c.K, P=c.P, J0=J0) if c.kind == "mrp-feedback" else None
 
-    batch.reset()
+    batch.reset(sigma_BN=np.zeros((n_sat, 3)) if initial_sigma_BN is None else initial_sigma_BN,
+                omega_BN_B=np.zeros((n_sat, 3)) if initial_omega_BN_B is None else initial_omega_BN_B)
     dt = cfg.control.period
     n_sub = round(dt / cfg.physics.timestep)
     N = round(cfg.t_final / dt) + 1
@@ -402,6 +413,7 @@ def attitude_metrics(s: dict, cfg: SlewConfig, status: str) -> dict:
         "funnel_margin_min": float(np.min(1.0 - ratio)) if t.size else None,
         "funnel_breached": bool(np.any(ratio >= 1.0)),
         "peak_torque_Nm": float(np.max(np.abs(tau))) if t.size else None,
+        "peak_torque_cmd_Nm": float(np.max(np.abs(s["torque_cmd_B"]))) if t.size else None,
         "torque_energy": float(np.sum(tau * tau) * dt),  # ∫‖τ‖² dt, exact for a zero-order hold
         "torque_total_variation": float(np.sum(np.abs(np.diff(tau, axis=0)))),
         "peak_panel_deflection_rad": float(np.max(np.abs(s["panel_angle"]))) if s["panel_angle"].size else 0.0,
@@ -416,9 +428,10 @@ def attitude_metrics(s: dict, cfg: SlewConfig, status: str) -> dict:
                           "met": m["funnel_margin_min"] is not None and m["funnel_margin_min"] >= cfg.margin_target},
         "precision_after_T": {"value": prec, "limit": cfg.precision_deg,
                               "met": prec is not None and prec <= cfg.precision_deg},
-        "torque_within_limit": {"value": m["peak_torque_Nm"], "limit": cfg.actuator.torque_limit,
-                                "met": m["peak_torque_Nm"] is not None
-                                and m["peak_torque_Nm"] <= cfg.actuator.torque_limit + 1e-9},
+        # the applied torque is saturated by construction: the target is that the command never needed it
+        "torque_within_limit": {"value": m["peak_torque_cmd_Nm"], "limit": cfg.actuator.torque_limit,
+                                "met": m["peak_torque_cmd_Nm"] is not None
+                                and m["peak_torque_cmd_Nm"] <= cfg.actuator.torque_limit + 1e-9},
     }
     return m
 

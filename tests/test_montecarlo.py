@@ -272,12 +272,12 @@ def test_disturbance_and_gyro_bias_dispersions():
     assert 0.7e-5 < bias.std() < 1.3e-5 and np.abs(bias).max() <= 3e-5
 
 
-def test_sensor_noise_runs_one_at_a_time_and_reproduces(tmp_path):
+def test_sensor_noise_is_pinned_to_the_sample_and_batches(tmp_path):
     from scenarios.montecarlo import effective_batch
 
     c = tiny(samples=2, extra=["scenario.sensors.gyro_noise=1e-6", "scenario.sensors.star_tracker_noise=1e-6"])
-    b, why = effective_batch(c, 50)
-    assert b == 1 and "noise" in why  # sat_model draws a batch's noise by position (see docs/montecarlo.md)
+    b, _ = effective_batch(c, 50)
+    assert b == 50  # Sensors.stream pins each sample's noise to itself, so noisy samples can share a batch
     run_campaign("slew", c, tmp_path, batch=50)
     rows, _ = read_rows(tmp_path)
     assert rows[0]["params"]["sensor_noise_seed"] != rows[1]["params"]["sensor_noise_seed"]
