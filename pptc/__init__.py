@@ -5,8 +5,9 @@ for strict-feedback systems of any order with uncertain time-varying gains, para
 dynamics. Equation labels in comments (``eq:mu``, ``eq:alpha1``, ...) are the paper's.
 """
 
+from pptc.baselines import AdaptiveDSC, DSCDesign
 from pptc.chain import DynamicSignal, StrictFeedbackChain, zero_bound
-from pptc.controller import ControllerSignals, PPTCController, PPTCDesign, StateLayout
+from pptc.controller import ControllerSignals, PPTCController, PPTCDesign, StateLayout, sampled_step
 from pptc.functions import (
     Constant,
     ExponentialEpsilon,
@@ -25,10 +26,12 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Adaptive",
+    "AdaptiveDSC",
     "ClosedLoop",
     "Constant",
     "ConstantReference",
     "ControllerSignals",
+    "DSCDesign",
     "DynamicSignal",
     "ExponentialEpsilon",
     "ExponentialFunnel",
@@ -47,6 +50,7 @@ __all__ = [
     "VanishingLeakage",
     "performance_function",
     "rate_function",
+    "sampled_step",
     "simulate",
     "zero_bound",
 ]

@@ -53,7 +53,7 @@ from pptc.reference import Reference
 _EXAMPLE2_EPSILON = ExponentialEpsilon(rate=0.3)  # ε(t) = exp(−0.3 t), the paper's Example 2
 _TIME_CACHE_SIZE = 4  # distinct times memoised by PPTCController._time_signals (besides the prefetched ones)
 
-__all__ = ["ControllerSignals", "PPTCController", "PPTCDesign", "StateLayout"]
+__all__ = ["ControllerSignals", "PPTCController", "PPTCDesign", "StateLayout", "sampled_step"]
 
 
 def _gain(name: str, value):
@@ -213,6 +213,22 @@ class ControllerSignals(NamedTuple):
     decay: np.ndarray  # (layout.size,) a ≥ 0 with derivative = b − a·state (the linear part of each law)
 
 
+def sampled_step(controller, t: float, state: np.ndarray, x: np.ndarray, dt: float):
+    """Exponential-Euler step over [t, t + dt] of any controller whose signals carry ``decay``.
+
+    With ẋ_c = b − a·x_c (a ≥ 0 from ``ControllerSignals.decay``, b = derivative + a·x_c, both frozen
+    at t and x held): x_c ← x_c e^{−a dt} + b (1 − e^{−a dt})/a. Used by
+    :meth:`PPTCController.advance` and for the baselines in sampled-data loops.
+    """
+    sig = controller.evaluate(t, state, x)
+    a = sig.decay
+    ah = a * dt
+    # (1 − e^{−ah})/a without cancellation; → dt as a → 0
+    phi = np.where(ah > 1e-8, -np.expm1(-ah) / np.where(a > 0, a, 1.0), dt * (1.0 - 0.5 * ah))
+    b = sig.derivative + a * state
+    return state * np.exp(-ah) + b * phi, sig
+
+
 class PPTCController:
     """The proposed controller for m independent copies of one strict-feedback chain.
 
@@ -365,13 +381,7 @@ class PPTCController:
         so the update stays stable whatever a·dt (κ₁ = λ/(g̲₁ρ) grows like 1/ρ_T, and explicit Euler on
         the filters diverges once κ₁·dt > 2). Returns the new state and the signals at t (with u).
         """
-        sig = self._evaluate(t, state, x, initialise=False)
-        a = sig.decay
-        ah = a * dt
-        # (1 − e^{−ah})/a without cancellation; → dt as a → 0
-        phi = np.where(ah > 1e-8, -np.expm1(-ah) / np.where(a > 0, a, 1.0), dt * (1.0 - 0.5 * ah))
-        b = sig.derivative + a * state
-        return state * np.exp(-ah) + b * phi, sig
+        return sampled_step(self, t, state, x, dt)
 
     def prefetch_time_signals(self, times) -> None:
         """Evaluate the design's time functions at ``times`` now, one vectorised call per function.

@@ -262,7 +262,7 @@ class PPTCAttitude:
     control period with a zero-order hold (``PPTCController.advance``).
     """
 
-    def __init__(self, gains: PPTCAttitudeGains, J0: np.ndarray):
+    def __init__(self, gains: PPTCAttitudeGains, J0: np.ndarray, baseline: pptc.DSCDesign | None = None):
         self.gains = gains
         self.J0 = np.asarray(J0, dtype=float)
         self.n_sat = 1 if self.J0.ndim == 2 else self.J0.shape[0]
@@ -284,7 +284,13 @@ class PPTCAttitude:
         )
         m = 3 * self.n_sat
         # The chains regulate the error itself: y_d = 0 on every axis.
-        self.ctrl = pptc.PPTCController(chain, design, pptc.ConstantReference((0.0,) * m), n_chains=m)
+        ref = pptc.ConstantReference((0.0,) * m)
+        self.design = design  # the pptc design: its funnel is also the yardstick of the baselines
+        if baseline is None:
+            self.ctrl = pptc.PPTCController(chain, design, ref, n_chains=m)
+        else:
+            # A baseline on the same chains and knowledge (per axis), advanced the same sampled-data way.
+            self.ctrl = pptc.AdaptiveDSC(chain, baseline, ref, n_chains=m)
         self.state: np.ndarray | None = None
         self.last: pptc.ControllerSignals | None = None
 
@@ -297,7 +303,7 @@ class PPTCAttitude:
     def torque(self, t: float, sigma_BN, omega_BN_B, ref: AttitudeReference, dt: float):
         """Torque command at t, and advance the controller state over [t, t + dt] with the measurement held."""
         err = attitude_error(sigma_BN, omega_BN_B, ref)
-        self.state, sig = self.ctrl.advance(t, self.state, self._x(err), dt)
+        self.state, sig = pptc.sampled_step(self.ctrl, t, self.state, self._x(err), dt)
         self.last = sig
         u = sig.u.reshape(np.shape(err.sigma_BR))
         return torque_from_acceleration(u, err, omega_BN_B, self.J0), err, sig

@@ -64,7 +64,7 @@ class ReferenceConfig:
 class ControllerConfig:
     """Controller choice and gains. Funnel values are per axis, in degrees of x₁ = 4σ_BR ≈ angle."""
 
-    kind: Literal["pptc", "mrp-feedback"] = "pptc"  # the controller
+    kind: Literal["pptc", "mrp-feedback", "dsc", "ppc-exp"] = "pptc"  # the controller
     K: float = 150.0  # N m, MRP feedback (uses the 40 N m budget on the 60° step)
     P: float = 400.0  # N m s, MRP feedback
     T: float = 30.0  # s, prescribed time
@@ -85,6 +85,14 @@ class ControllerConfig:
     r_gain: float = 1.0  # 1/(s rad²), Ῡ(x₁) = r_gain·x₁²
     r_offset: float = 1e-3  # 1/s, d
     psi_r_weight: float = 1.0  # ψ̂₂₂(r) = psi_r_weight·r
+    # baselines on the same chains (pptc.baselines.AdaptiveDSC, x in rad): dsc = conventional adaptive DSC,
+    # ppc-exp = the same with s₁ = atanh(e/ρ) and ρ = (ρ₀ − ρ_T)e^{−lt} + ρ_T, l = −ln(0.01)/T
+    dsc_k: tuple[float, ...] = (0.6, 3.0)  # 1/s, constant gains k₁, k₂ (dsc); ppc-exp uses k₁·ρ_T (rad)
+    dsc_a: tuple[float, ...] = (1.0, 1.0)  # Young's constants a_i of the adaptive bound
+    dsc_tau: float = 0.05  # s, linear filter time constant τ
+    dsc_iota: tuple[float, ...] = (0.05, 0.05)  # adaptation gains ι_i
+    dsc_sigma: tuple[float, ...] = (0.1, 0.1)  # 1/s, standard (constant) σ-modification
+    dsc_eta: tuple[float, ...] = (1e-3, 1e-3)  # η_i of the robust terms ν tanh(κ s ν/η)
 
 
 @dataclass(frozen=True)
@@ -200,6 +208,23 @@ def pptc_gains(c: ControllerConfig) -> PPTCAttitudeGains:
     )
 
 
+def dsc_design(c: ControllerConfig):
+    """The DSC / exponential-funnel PPC baselines of ``controller.kind``, or None for pptc and MRP feedback."""
+    import pptc
+
+    if c.kind not in ("dsc", "ppc-exp"):
+        return None
+    k = tuple(c.dsc_k)
+    funnel = None
+    if c.kind == "ppc-exp":
+        rho_0, rho_T = c.rho_0_deg * DEG, c.rho_T_deg * DEG
+        funnel = pptc.ExponentialFunnel(rho_0=rho_0, rho_inf=rho_T, rate=-math.log(0.01) / c.T)
+        k = (k[0] * rho_T, k[1])  # s₁ = atanh(e/ρ) is dimensionless: α₁ = −k₁ s₁ needs a rate scale
+    report = pptc.performance_function(c.rho_0_deg * DEG, c.rho_T_deg * DEG, c.T, c.upsilon_rho)
+    return pptc.DSCDesign(k=k, a=tuple(c.dsc_a), tau=c.dsc_tau, iota=tuple(c.dsc_iota), sigma=tuple(c.dsc_sigma),
+                          eta=tuple(c.dsc_eta), funnel=funnel, report_funnel=None if funnel else report)
+
+
 def build_reference(r: ReferenceConfig):
     if r.profile == "scan":
         return GroundScan(amplitude=tuple(a * DEG for a in r.scan_amplitude_deg), frequency=tuple(r.scan_frequency))
@@ -259,8 +284,10 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
     if cfg.reference.profile != "scan":
         target = StepReference(axis=ref_fn.axis, angle=ref_fn.angle)(0.0).sigma_RN
     c = cfg.controller
-    pp = PPTCAttitude(pptc_gains(c), J0)
-    funnel = pp.ctrl.design.funnel  # the pptc funnel, also the yardstick of the baselines
+    pp = PPTCAttitude(pptc_gains(c), J0, baseline=dsc_design(c))
+    # the funnel that stops a run (pptc, ppc-exp: their own) or only measures it (mrp-feedback, dsc: the pptc one)
+    has_funnel = c.kind in ("pptc", "ppc-exp")
+    funnel = pp.ctrl.funnel if c.kind == "ppc-exp" else pp.design.funnel
     mrp = MRPFeedback(K=c.K, P=c.P, J0=J0) if c.kind == "mrp-feedback" else None
 
     batch.reset(sigma_BN=np.zeros((n_sat, 3)) if initial_sigma_BN is None else initial_sigma_BN,
@@ -326,17 +353,18 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
                 log["omega"][:, k] = sig.omega.reshape(n_sat, 3, 1)
                 log["u"][:, k] = sig.u.reshape(n_sat, 3)
                 log["theta_hat"][:, k] = th.reshape(n_sat, 3, 2)
-                log["gamma_hat"][:, k] = ga.reshape(n_sat, 3, 1)
+                if ga.size:  # the baselines have no γ̂
+                    log["gamma_hat"][:, k] = ga.reshape(n_sat, 3, 1)
                 log["r"][:, k] = r[:, 0].reshape(n_sat, 3)
                 log["sigma1"][k], log["sigma2"][k] = sig.sigma1, sig.sigma2
             k_last = k
-            # The funnel stops a pptc run; for the baselines it is only the yardstick of funnel_margin_min.
-            breach = np.any(np.abs(e) >= rho, axis=1) if mrp is None else np.zeros(n_sat, dtype=bool)
+            # A funnel stops the runs that have one; for the others it is only the yardstick of funnel_margin_min.
+            breach = np.any(np.abs(e) >= rho, axis=1) if has_funnel else np.zeros(n_sat, dtype=bool)
             for j in np.flatnonzero(alive & (breach | ~np.all(np.isfinite(tau), axis=1))):
                 ratio = np.abs(e) / rho
                 alive[j] = False
                 stop[j] = k + 1
-                if np.all(np.isfinite(tau[j])):
+                if breach[j]:  # the funnel first: at the barrier the law itself goes non-finite
                     i = int(np.argmax(ratio[j]))
                     status[j] = "funnel_breached"
                     message[j] = (f"funnel breached at t = {t:.6g} s on axis {'xyz'[i]}:"
@@ -375,7 +403,7 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
         if st == "completed":
             missed = [name for name, tgt in metrics["targets"].items() if not tgt["met"]]
             msg = "completed: all targets met" if not missed else f"completed; targets missed: {', '.join(missed)}"
-            if missed and c.kind == "pptc":
+            if missed and has_funnel:
                 st = "target_missed"
         outputs.append(RunOutput(status=st, message=msg, metrics=metrics, timeseries=series,
                                  table=attitude_table({c.kind: metrics}),
@@ -650,7 +678,7 @@ def select_attitude_controller(name: str) -> list[str]:
     return [f'controller.kind="{name}"']
 
 
-_ATTITUDE = dict(record=record_attitude, controllers=("pptc", "mrp-feedback"),
+_ATTITUDE = dict(record=record_attitude, controllers=("pptc", "mrp-feedback", "dsc", "ppc-exp"),
                  select_controller=select_attitude_controller)
 SLEW = dataclasses.replace(SLEW, **_ATTITUDE)
 SLEW3D = dataclasses.replace(SLEW3D, **_ATTITUDE)

@@ -197,3 +197,19 @@ def test_slew_targets_hold_at_every_corner_of_the_inertia_box():
         assert out.status == "completed", (c, out.message)
         assert m["funnel_margin_min"] >= 0.1 and m["max_pointing_error_after_T_deg"] <= 0.01, c
         assert m["peak_torque_Nm"] <= 40.0
+
+
+@pytest.mark.parametrize("kind", ["dsc", "ppc-exp"])
+def test_per_axis_baselines_run_on_the_slew(kind):
+    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.02", f'controller.kind="{kind}"'])
+    out = run_attitude(cfg, RunContext(quiet=True))
+    assert out.status == "completed", out.message
+    assert out.metrics["max_pointing_error_after_T_deg"] < 0.01  # exact J0: the feedforward does the slew
+    assert np.all(np.isfinite(out.timeseries["theta_hat"])) and np.all(np.isnan(out.timeseries["gamma_hat"]))
+
+
+def test_exponential_funnel_ppc_breach_is_reported_as_a_breach():
+    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.01", 'controller.kind="ppc-exp"',
+                                         "uncertainty.inertia_scale=[0.8, 1.2, 0.8]"])
+    out = run_attitude(cfg, RunContext(quiet=True))
+    assert out.status == "funnel_breached" and "funnel breached at t = " in out.message

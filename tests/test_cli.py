@@ -175,7 +175,7 @@ def test_controller_option_and_show(tmp_path):
     shown = run("show", str(tmp_path))
     assert shown.returncode == 0 and "mrp-feedback" in shown.stdout and "status: completed" in shown.stdout
     p = run("run", "slew", "--controller", "bang-bang", "--out", str(tmp_path / "x"))
-    assert p.returncode == 2 and "allowed: pptc, mrp-feedback" in p.stderr
+    assert p.returncode == 2 and "allowed: pptc, mrp-feedback, dsc, ppc-exp" in p.stderr
 
 
 def test_show_and_view_errors(tmp_path):
@@ -196,9 +196,9 @@ def test_compare_writes_one_table(tmp_path):
             "--set", "control.period=0.05")
     assert p.returncode == 0, p.stderr
     c = json.loads((tmp_path / "comparison.json").read_text())
-    assert set(c["metrics"]) == {"pptc", "mrp-feedback"}
-    assert "pptc" in p.stdout and "mrp-feedback" in p.stdout
-    for name in ("pptc", "mrp-feedback"):
+    assert set(c["metrics"]) == {"pptc", "mrp-feedback", "dsc", "ppc-exp"}
+    assert "pptc" in p.stdout and "mrp-feedback" in p.stdout and "ppc-exp" in p.stdout
+    for name in ("pptc", "mrp-feedback", "dsc", "ppc-exp"):
         assert (tmp_path / name / "timeseries.npz").exists()
 
 
