@@ -86,7 +86,7 @@ import numpy as np
 
 from pptc._validate import per_step, positive
 from pptc.chain import StrictFeedbackChain
-from pptc.controller import ControllerSignals, StateLayout
+from pptc.controller import ControllerSignals, StateLayout, check_chain_inputs
 from pptc.functions import TimeFunction
 from pptc.reference import Reference
 
@@ -203,16 +203,7 @@ class AdaptiveDSC:
 
     def check(self, t0: float, x0: np.ndarray) -> None:
         """Raise a clear error for inputs the law cannot start from (before any integration)."""
-        m, n = self.m, self.n
-        x0 = np.asarray(x0, dtype=float)
-        if x0.shape != (m, n):
-            raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x0.shape}")
-        if not np.all(np.isfinite(x0)):
-            raise ValueError(f"initial chain states must be finite, got {x0.tolist()}")
-        y_d, dy_d = self.reference.evaluate(t0)
-        for name, arr in (("reference y_d", y_d), ("reference dy_d", dy_d)):
-            if np.shape(arr) != (m,) or not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name}(t0) must be a finite array of shape ({m},), got {arr!r}")
+        x0, y_d = check_chain_inputs(self.chain, self.reference, self.m, t0, x0)
         f = self.design.funnel
         if f is not None:
             rho0 = float(f.value(t0))
@@ -225,17 +216,6 @@ class AdaptiveDSC:
                     f"initial tracking error outside the funnel: |e(0)| = {e0[k]:.6g} >= rho(0) = {rho0:.6g} "
                     f"(chain {k}); the transformed error atanh(e/rho) needs |e(0)| < rho_0"
                 )
-        r = np.zeros(m)
-        for i in range(n):
-            xbar = x0[:, : i + 1]
-            phi = np.asarray(self.chain.regressors[i](xbar, t0), dtype=float)
-            want = (m, self.chain.regressor_sizes[i])
-            if phi.shape != want or not np.all(np.isfinite(phi)):
-                raise ValueError(f"regressors[{i}] must return a finite array of shape {want}, got {phi!r}")
-            for name in ("psi_state", "psi_dynamic"):
-                psi = np.asarray(getattr(self.chain, name)[i](xbar, r, t0), dtype=float)
-                if psi.shape != (m,) or not np.all(np.isfinite(psi)):
-                    raise ValueError(f"{name}[{i}] must return a finite array of shape ({m},), got {psi!r}")
 
     def initial_state(self, t0: float, x0: np.ndarray, theta_hat0=0.0, gamma_hat0=0.0) -> np.ndarray:
         """The state at t0: α^c_j(0) = α_j(0), ϑ̂(0) = ``theta_hat0`` (≥ 0), r(0).

@@ -213,6 +213,42 @@ class ControllerSignals(NamedTuple):
     decay: np.ndarray  # (layout.size,) a ≥ 0 with derivative = b − a·state (the linear part of each law)
 
 
+def check_chain_inputs(chain: StrictFeedbackChain, reference: Reference, m: int, t0: float, x0) -> tuple:
+    """Checks every controller of a chain needs before it starts: shapes, finiteness, the reference, and
+    what the chain's callables return at (t0, x0). Returns (x0 as an array, y_d(t0))."""
+    n = chain.order
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape != (m, n):
+        raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x0.shape}")
+    if not np.all(np.isfinite(x0)):
+        raise ValueError(f"initial chain states must be finite, got {x0.tolist()}")
+    y_d, dy_d = reference.evaluate(t0)
+    for name, arr in (("reference y_d", y_d), ("reference dy_d", dy_d)):
+        if np.shape(arr) != (m,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name}(t0) must be a finite array of shape ({m},), got {arr!r}")
+    r = np.zeros(m)
+    for i in range(n):
+        xbar = x0[:, : i + 1]
+        phi = np.asarray(chain.regressors[i](xbar, t0), dtype=float)
+        want = (m, chain.regressor_sizes[i])
+        if phi.shape != want:
+            raise ValueError(f"regressors[{i}] must return shape {want}, got {phi.shape}")
+        if not np.all(np.isfinite(phi)):
+            raise ValueError(f"regressors[{i}] returned a non-finite value at t0={t0}: {phi.tolist()}")
+        for name in ("psi_state", "psi_dynamic"):
+            psi = np.asarray(getattr(chain, name)[i](xbar, r, t0), dtype=float)
+            if psi.shape != (m,):
+                raise ValueError(f"{name}[{i}] must return shape ({m},), got {psi.shape}")
+            if not np.all(np.isfinite(psi)):
+                raise ValueError(f"{name}[{i}] returned a non-finite value at t0={t0}: {psi.tolist()}")
+    ds = chain.dynamic_signal
+    if ds is not None:
+        ups = np.asarray(ds.upsilon_bar(x0[:, 0]), dtype=float)
+        if ups.shape != (m,) or not np.all(np.isfinite(ups)):
+            raise ValueError(f"dynamic_signal.upsilon_bar must return a finite array of shape ({m},), got {ups!r}")
+    return x0, y_d
+
+
 def sampled_step(controller, t: float, state: np.ndarray, x: np.ndarray, dt: float):
     """Exponential-Euler step over [t, t + dt] of any controller whose signals carry ``decay``.
 
@@ -297,16 +333,7 @@ class PPTCController:
 
     def check(self, t0: float, x0: np.ndarray) -> None:
         """Raise a clear error for inputs the law cannot start from (before any integration)."""
-        m, n = self.m, self.n
-        x0 = np.asarray(x0, dtype=float)
-        if x0.shape != (m, n):
-            raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x0.shape}")
-        if not np.all(np.isfinite(x0)):
-            raise ValueError(f"initial chain states must be finite, got {x0.tolist()}")
-        y_d, dy_d = self.reference.evaluate(t0)
-        for name, arr in (("reference y_d", y_d), ("reference dy_d", dy_d)):
-            if np.shape(arr) != (m,) or not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name}(t0) must be a finite array of shape ({m},), got {arr!r}")
+        x0, y_d = check_chain_inputs(self.chain, self.reference, self.m, t0, x0)
         for name in ("funnel", "rate", "leakage", "epsilon"):
             v = getattr(self.design, name).value(t0)
             if not (np.isfinite(v) and v > 0):
@@ -320,26 +347,6 @@ class PPTCController:
                 f"initial tracking error outside the funnel: |e(0)| = |x1 - y_d| = {abs(e0[k]):.6g} "
                 f">= rho(0) = {rho0:.6g} (chain {k}); the barrier needs |e(0)| < rho_0"
             )
-        r = np.zeros(m)
-        for i in range(n):
-            xbar = x0[:, : i + 1]
-            phi = np.asarray(self.chain.regressors[i](xbar, t0), dtype=float)
-            want = (m, self.chain.regressor_sizes[i])
-            if phi.shape != want:
-                raise ValueError(f"regressors[{i}] must return shape {want}, got {phi.shape}")
-            if not np.all(np.isfinite(phi)):
-                raise ValueError(f"regressors[{i}] returned a non-finite value at t0={t0}: {phi.tolist()}")
-            for name in ("psi_state", "psi_dynamic"):
-                psi = np.asarray(getattr(self.chain, name)[i](xbar, r, t0), dtype=float)
-                if psi.shape != (m,):
-                    raise ValueError(f"{name}[{i}] must return shape ({m},), got {psi.shape}")
-                if not np.all(np.isfinite(psi)):
-                    raise ValueError(f"{name}[{i}] returned a non-finite value at t0={t0}: {psi.tolist()}")
-        ds = self.chain.dynamic_signal
-        if ds is not None:
-            ups = np.asarray(ds.upsilon_bar(x0[:, 0]), dtype=float)
-            if ups.shape != (m,) or not np.all(np.isfinite(ups)):
-                raise ValueError(f"dynamic_signal.upsilon_bar must return a finite array of shape ({m},), got {ups!r}")
 
     def initial_state(self, t0: float, x0: np.ndarray, theta_hat0=0.0, gamma_hat0=0.0) -> np.ndarray:
         """The controller state at t0: α^c_j(0) = α_j(0) (``eq:filter1``, ``eq:filteri``), ϑ̂(0), γ̂(0), r(0).
