@@ -155,7 +155,7 @@ class PanelDispersion:
 
 @dataclass(frozen=True)
 class InitialStateDispersion:
-    """Initial attitude and rate errors (needs initial states in run_attitude_batch: must be 0 for now)."""
+    """Initial attitude and rate errors of the true spacecraft relative to the reference at t = 0."""
 
     distribution: Literal["uniform", "normal"] = "normal"  # uniform: δ in ±spread; normal: 1σ = spread, ±3σ
     attitude_deg: float = 0.0  # deg, per body axis of the initial rotation vector from the reference
@@ -165,11 +165,11 @@ class InitialStateDispersion:
         _check_distribution(self.distribution)
         _check_spread("attitude_deg", self.attitude_deg, self.distribution, None)
         _check_spread("rate_deg_s", self.rate_deg_s, self.distribution, None)
-        for name in ("attitude_deg", "rate_deg_s"):
-            if getattr(self, name) != 0.0:
-                raise ValueError(
-                    f"{name} = {getattr(self, name)!r}: initial attitude and rate errors are not supported yet "
-                    "(scenarios.slew.run_attitude_batch starts every satellite at rest at the identity); set it to 0")
+
+    @property
+    def attitude_bound_deg(self) -> float:
+        """The largest per-axis initial attitude error this dispersion can draw (uniform: spread; normal: 3σ)."""
+        return self.attitude_deg * (1.0 if self.distribution == "uniform" else TRUNCATION_SIGMA)
 
 
 @dataclass(frozen=True)
@@ -247,6 +247,12 @@ class MonteCarloConfig:
             raise ValueError(f"required_pass_rate = {self.required_pass_rate!r} must be in [0, 1]")
         if isinstance(self.worst_count, bool) or not isinstance(self.worst_count, int) or self.worst_count < 0:
             raise ValueError(f"worst_count = {self.worst_count!r} must be an integer >= 0")
+        ini, c = self.dispersion.initial, self.scenario.controller
+        if c.kind in ("pptc", "ppc-exp") and not ini.attitude_bound_deg < c.rho_0_deg:
+            raise ValueError(
+                f"dispersion.initial.attitude_deg = {ini.attitude_deg!r} ({ini.distribution}) can draw initial"
+                f" errors up to {ini.attitude_bound_deg:g}° per axis, outside the funnel"
+                f" scenario.controller.rho_0_deg = {c.rho_0_deg!r}; the barrier needs |e(0)| < rho_0")
         d, s = self.dispersion.disturbance, self.scenario.disturbance
         if d.amplitude_pct > 0 and not (any(s.constant_B) or any(s.amplitude_B)):
             raise ValueError(f"dispersion.disturbance.amplitude_pct = {d.amplitude_pct!r} has nothing to scale: "
@@ -300,6 +306,8 @@ class Sample:
     params: SatelliteParams  # the true spacecraft
     inertia_scale: tuple[float, float, float]
     drawn: dict[str, float]
+    initial_sigma_BN: tuple[float, float, float] = (0.0, 0.0, 0.0)  # MRP of the initial attitude error
+    initial_omega_BN_B: tuple[float, float, float] = (0.0, 0.0, 0.0)  # rad/s
 
 
 def _rng(seed: int, index: int, stream: int) -> np.random.Generator:
@@ -413,7 +421,18 @@ def draw_sample(campaign: MonteCarloConfig, index: int, nominal=None) -> Sample:
     J_true = np.diag(locked_inertia_B(true))
     for a, jt, jn in zip("xyz", J_true, J_nom, strict=True):
         drawn[f"inertia_error_{a}"] = float(jt / jn - 1.0)  # truth relative to the controller's model
-    return Sample(index=index, params=true, inertia_scale=tuple((J_nom / J_true).tolist()), drawn=drawn)
+    # initial attitude (rotation vector, per axis) and rate errors; the reference starts at N (σ_RN(0) = 0)
+    ini = disp.initial
+    dev = _deviates(_rng(S, index, _STREAM_INITIAL), ini.distribution, 6)
+    phi = dev[:3] * math.radians(ini.attitude_deg)
+    omega0 = dev[3:] * math.radians(ini.rate_deg_s)
+    angle = float(np.linalg.norm(phi))
+    sigma0 = phi / angle * math.tan(angle / 4.0) if angle > 0 else np.zeros(3)
+    for a, ph, w in zip("xyz", phi, omega0, strict=True):
+        drawn[f"initial_attitude_{a}_rad"] = float(ph)
+        drawn[f"initial_rate_{a}_rad_s"] = float(w)
+    return Sample(index=index, params=true, inertia_scale=tuple((J_nom / J_true).tolist()), drawn=drawn,
+                  initial_sigma_BN=tuple(sigma0.tolist()), initial_omega_BN_B=tuple(omega0.tolist()))
 
 
 # ----------------------------------------------------------------------------------------- running samples
@@ -455,7 +474,9 @@ def _simulate(campaign: MonteCarloConfig, samples: Sequence[Sample]) -> list:
     J0 = locked_inertia_B(nominal_spacecraft(campaign.scenario)) @ scale
     outs = run_attitude_batch(campaign.scenario, [s.params for s in samples],
                               np.array([s.inertia_scale for s in samples]), RunContext(quiet=True),
-                              nominal_inertia=np.repeat(J0[None], len(samples), axis=0))
+                              nominal_inertia=np.repeat(J0[None], len(samples), axis=0),
+                              initial_sigma_BN=np.array([s.initial_sigma_BN for s in samples]),
+                              initial_omega_BN_B=np.array([s.initial_omega_BN_B for s in samples]))
     if any(o.status == "interrupted" for o in outs):
         raise KeyboardInterrupt
     return outs

@@ -211,7 +211,7 @@ def test_failing_samples_are_listed_with_their_parameters(tmp_path):
     ("dispersion.panels.stiffness_pct=-5.0", ["dispersion.panels", "stiffness_pct = -5.0"]),
     ('dispersion.panels.distribution="normal"', []),  # 30 % at 1σ: fine
     ("dispersion.panels.damping_pct=40.0", []),
-    ("dispersion.initial.attitude_deg=0.5", ["dispersion.initial", "attitude_deg = 0.5", "not supported yet"]),
+    ("dispersion.initial.attitude_deg=0.5", ["dispersion.initial.attitude_deg = 0.5", "outside the funnel"]),
     ("dispersion.disturbance.amplitude_pct=10.0", ["amplitude_pct = 10.0", "nothing to scale"]),
     ('pass_criteria=["funnel"]', ["pass_criteria", "'funnel'", "funnel_kept"]),
     ("dispersion.inertia.products_pct=true", ["dispersion.inertia.products_pct", "True"]),
@@ -291,3 +291,17 @@ def test_help_names_every_option():
     for option in ("--samples", "--seed", "--workers", "--executor", "--batch", "--out", "--set", "--record-worst",
                    "--only"):
         assert option in p.stdout
+
+
+def test_initial_attitude_and_rate_errors_are_drawn_and_reproducible():
+    from scenarios.montecarlo import draw_sample
+
+    c = tiny(samples=2, extra=['dispersion.initial.distribution="uniform"', "dispersion.initial.attitude_deg=0.3",
+                               "dispersion.initial.rate_deg_s=0.01"])
+    s0, s1 = draw_sample(c, 0), draw_sample(c, 1)
+    assert s0.initial_sigma_BN != s1.initial_sigma_BN and any(s0.initial_omega_BN_B)
+    assert max(abs(4 * x) for x in s0.initial_sigma_BN) <= np.radians(0.3) * (1 + 1e-9)
+    rows = run_sample_batch(c, [0, 1])
+    assert all(r["status"] == "completed" for r in rows)
+    assert rows[1]["metrics"] == rerun_sample(c, 1)[0]["metrics"]
+    assert rows[0]["params"]["initial_attitude_x_rad"] != 0.0
