@@ -163,7 +163,11 @@ def _report(summary: dict, out: Path, quiet: bool) -> None:
     print(f"run folder: {out}")
     if "recording" in summary:
         rrd = out / summary["recording"]
-        print(f"recording: {rrd}  (open it with: pptc view {out}   or   rerun {rrd})")
+        here = Path(sys.executable).parent
+        pptc = "pptc" if shutil.which("pptc") else str(here / "pptc")
+        rerun = "rerun" if shutil.which("rerun") else str(here / "rerun")
+        print(f"recording: {rrd}  (open it with: {pptc} view {out}   or   {rerun} {rrd};"
+              f" without a display: {rerun} --serve-web {rrd})")
 
 
 # ----------------------------------------------------------------------------------------- commands
