@@ -101,7 +101,3 @@ class Recording:
         self.rec.set_time(TIMELINE, duration=float(t))
         self.rec.log(entity, rr.TextLog(text, level=LEVELS.get(level, level)))
 
-
-def series_views(paths_and_names: Sequence[tuple[str, str]]) -> list:
-    """One ``TimeSeriesView`` per (origin, title)."""
-    return [rrb.TimeSeriesView(origin=p, name=n, plot_legend=rrb.PlotLegend(visible=True)) for p, n in paths_and_names]
