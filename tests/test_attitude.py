@@ -213,3 +213,12 @@ def test_exponential_funnel_ppc_breach_is_reported_as_a_breach():
                                          "uncertainty.inertia_scale=[0.8, 1.2, 0.8]"])
     out = run_attitude(cfg, RunContext(quiet=True))
     assert out.status == "funnel_breached" and "funnel breached at t = " in out.message
+
+
+def test_noisy_sensors_need_a_funnel_wider_than_the_noise():
+    """5″ star tracker, 1e-5 rad/s gyro: ρ_T = 0.02° (14× the noise) holds; measured, see the README."""
+    noise = ["sensors.star_tracker_noise=2.4e-5", "sensors.gyro_noise=1e-5", "control.period=0.01", "t_final=36.0"]
+    wide = apply_overrides(SlewConfig(), [*noise, "controller.rho_T_deg=0.02", "controller.state_unit_deg=0.02"])
+    out = run_attitude(wide, RunContext(quiet=True, seed=4))
+    assert out.status == "completed", out.message
+    assert out.metrics["funnel_margin_min"] > 0.5 and out.metrics["max_pointing_error_after_T_deg"] < 0.01
