@@ -86,7 +86,7 @@ import numpy as np
 
 from pptc._validate import per_step, positive
 from pptc.chain import StrictFeedbackChain
-from pptc.controller import ControllerSignals, StateLayout, check_chain_inputs
+from pptc.controller import ControllerSignals, StateLayout, check_chain_inputs, check_controller_args
 from pptc.functions import TimeFunction
 from pptc.reference import Reference
 
@@ -163,17 +163,9 @@ class AdaptiveDSC:
     """
 
     def __init__(self, chain: StrictFeedbackChain, design: DSCDesign, reference: Reference, n_chains: int = 1):
-        if not isinstance(chain, StrictFeedbackChain):
-            raise TypeError(f"chain must be a StrictFeedbackChain, got {chain!r}")
-        if not isinstance(design, DSCDesign):
-            raise TypeError(f"design must be a DSCDesign, got {design!r}")
-        if not isinstance(reference, Reference):
-            raise TypeError(f"reference must have evaluate(t) -> (y_d, dy_d), got {reference!r}")
-        if isinstance(n_chains, bool) or not isinstance(n_chains, int | np.integer) or n_chains < 1:
-            raise ValueError(f"n_chains must be an integer >= 1, got {n_chains!r}")
+        self.m = m = check_controller_args(chain, design, DSCDesign, reference, n_chains)
         self.chain, self.design, self.reference = chain, design, reference
-        self.m, self.n = int(n_chains), chain.order
-        n, m = self.n, self.m
+        self.n = n = chain.order
         self.k = per_step("k", design.k, n)
         self.a2 = tuple(v * v for v in per_step("a", design.a, n))
         self.tau = per_step("tau", design.tau, max(n - 1, 1))

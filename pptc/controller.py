@@ -213,6 +213,19 @@ class ControllerSignals(NamedTuple):
     decay: np.ndarray  # (layout.size,) a ≥ 0 with derivative = b − a·state (the linear part of each law)
 
 
+def check_controller_args(chain, design, design_type: type, reference, n_chains) -> int:
+    """Type checks shared by the chain controllers' constructors; returns n_chains as an int."""
+    if not isinstance(chain, StrictFeedbackChain):
+        raise TypeError(f"chain must be a StrictFeedbackChain, got {chain!r}")
+    if not isinstance(design, design_type):
+        raise TypeError(f"design must be a {design_type.__name__}, got {design!r}")
+    if not isinstance(reference, Reference):
+        raise TypeError(f"reference must have evaluate(t) -> (y_d, dy_d), got {reference!r}")
+    if isinstance(n_chains, bool) or not isinstance(n_chains, int | np.integer) or n_chains < 1:
+        raise ValueError(f"n_chains must be an integer >= 1, got {n_chains!r}")
+    return int(n_chains)
+
+
 def check_chain_inputs(chain: StrictFeedbackChain, reference: Reference, m: int, t0: float, x0) -> tuple:
     """Checks every controller of a chain needs before it starts: shapes, finiteness, the reference, and
     what the chain's callables return at (t0, x0). Returns (x0 as an array, y_d(t0))."""
@@ -281,17 +294,9 @@ class PPTCController:
     """
 
     def __init__(self, chain: StrictFeedbackChain, design: PPTCDesign, reference: Reference, n_chains: int = 1):
-        if not isinstance(chain, StrictFeedbackChain):
-            raise TypeError(f"chain must be a StrictFeedbackChain, got {chain!r}")
-        if not isinstance(design, PPTCDesign):
-            raise TypeError(f"design must be a PPTCDesign, got {design!r}")
-        if not isinstance(reference, Reference):
-            raise TypeError(f"reference must have evaluate(t) -> (y_d, dy_d), got {reference!r}")
-        if isinstance(n_chains, bool) or not isinstance(n_chains, int | np.integer) or n_chains < 1:
-            raise ValueError(f"n_chains must be an integer >= 1, got {n_chains!r}")
+        self.m = check_controller_args(chain, design, PPTCDesign, reference, n_chains)
         self.chain, self.design, self.reference = chain, design, reference
-        self.m, self.n = int(n_chains), chain.order
-        n = self.n
+        self.n = n = chain.order
         self.varsigma_z = np.array(per_step("varsigma_z", design.varsigma_z, n))
         self.varsigma_omega = np.array(per_step("varsigma_omega", design.varsigma_omega, max(n - 1, 1)))
         self.iota_theta = np.array(per_step("iota_theta", design.iota_theta, n))
