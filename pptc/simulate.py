@@ -386,7 +386,9 @@ def _collect(loop: ClosedLoop, t: np.ndarray, Y: np.ndarray, status: str, messag
     alpha_c, theta_hat, gamma_hat, r = ctrl.layout.unpack(xc)
     chain = np.stack([loop.plant.chain_state(float(tk), xk) for tk, xk in zip(t, xp, strict=True)])
     if status == "completed":
-        message = f"completed: t = {t[-1]:.9g} s reached, funnel kept"
+        # a controller without a funnel (the conventional DSC: ``funnel`` is None) has none to keep
+        kept = ", funnel kept" if getattr(ctrl, "funnel", ctrl) is not None else ""
+        message = f"completed: t = {t[-1]:.9g} s reached{kept}"
     return SimulationResult(
         t=t,
         plant_state=xp,
