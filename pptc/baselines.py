@@ -335,15 +335,8 @@ class AdaptiveDSC:
                 varphi=np.array([varphi]), lam=np.array([lam]), sigma1=nan, sigma2=self.sigma[0], epsilon=nan,
                 decay=np.array(a_ac + a_th + a_r, dtype=float),
             )
-        deriv, decay = np.empty(self.layout.size), np.empty(self.layout.size)
-        for out, (l_ac, l_th, l_r) in ((deriv, (d_ac, d_th, d_r)), (decay, (a_ac, a_th, a_r))):
-            blk_ac, blk_th, _, blk_r = self.layout.unpack(out)
-            for j in range(n - 1):
-                blk_ac[:, j] = l_ac[j]
-            for i in range(n):
-                blk_th[:, i] = l_th[i]
-            if ds is not None:
-                blk_r[:, 0] = l_r[0]
+        deriv = self.layout.assemble(alpha_c=d_ac, theta_hat=d_th, gamma_hat=[], r=d_r)
+        decay = self.layout.assemble(alpha_c=a_ac, theta_hat=a_th, gamma_hat=[], r=a_r)
         zeros = np.zeros((m, 0))
         return ControllerSignals(
             u=u, derivative=deriv, e=e, rho=rho, z=np.stack([np.broadcast_to(v, (m,)) for v in z], axis=1),

@@ -187,6 +187,21 @@ class StateLayout:
             out[sl] = arr.ravel()
         return out
 
+    def assemble(self, **columns: list) -> np.ndarray:
+        """A flat vector from per-column values: ``columns[name][j]`` (a float or an (m,) array) fills
+        column j of block ``name`` (blocks of shape (m, k); every field required, k values each)."""
+        missing = set(self.slices) - set(columns)
+        if missing:
+            raise ValueError(f"missing state blocks: {sorted(missing)}")
+        out = np.empty(self.size)
+        for (name, (_, shape)), blk in zip(self.slices.items(), self.unpack(out), strict=True):
+            lanes = columns[name]
+            if len(lanes) != shape[1]:
+                raise ValueError(f"state block {name!r} needs {shape[1]} columns, got {len(lanes)}")
+            for j, v in enumerate(lanes):
+                blk[:, j] = v
+        return out
+
     def which(self, index: int) -> str:
         """The field a flat index belongs to."""
         for name, (sl, _) in self.slices.items():
@@ -565,17 +580,8 @@ class PPTCController:
                 varphi=np.array([varphi]), lam=np.array([lam]), sigma1=sigma1, sigma2=sigma2, epsilon=eps,
                 decay=decay,
             )
-        deriv = np.empty(self.layout.size)
-        decay = np.empty(self.layout.size)
-        for out, (l_ac, l_th, l_ga, l_r) in ((deriv, (d_ac, d_th, d_ga, d_r)), (decay, (a_ac, a_th, a_ga, a_r))):
-            blk_ac, blk_th, blk_ga, blk_r = self.layout.unpack(out)
-            for j in range(n - 1):
-                blk_ac[:, j] = l_ac[j]
-                blk_ga[:, j] = l_ga[j]
-            for i in range(n):
-                blk_th[:, i] = l_th[i]
-            if ds is not None:
-                blk_r[:, 0] = l_r[0]
+        deriv = self.layout.assemble(alpha_c=d_ac, theta_hat=d_th, gamma_hat=d_ga, r=d_r)
+        decay = self.layout.assemble(alpha_c=a_ac, theta_hat=a_th, gamma_hat=a_ga, r=a_r)
         zeros = np.zeros((m, 0))
         return ControllerSignals(
             u=u, derivative=deriv, e=e, rho=rho_p, z=np.stack(z, axis=1),
