@@ -28,6 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from pptc._validate import nonnegative, positive
 
@@ -37,8 +38,9 @@ Regressor = Callable[[np.ndarray, float], np.ndarray]
 Bound = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
 
+@njit(cache=True)
 def zero_bound(xbar: np.ndarray, r: np.ndarray, t: float) -> np.ndarray:
-    """ψ̂ ≡ 0: the step has no unmodeled term of that kind."""
+    """ψ̂ ≡ 0: the step has no unmodeled term of that kind (a numba function, so it compiles too)."""
     return np.zeros(xbar.shape[0])
 
 

@@ -32,12 +32,12 @@ Choices the paper leaves open (documented, kept literal)
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
+from pptc._law import G_LOWER, IOTA_GAMMA, IOTA_THETA, VARSIGMA_OMEGA, VARSIGMA_Z, law
 from pptc._validate import per_step, positive
 from pptc.chain import StrictFeedbackChain
 from pptc.functions import (
@@ -332,18 +332,21 @@ class PPTCController:
                 ("r", (m, n_r)),
             )
         )
-        # Python-float copies of the gains for the m = 1 lanes of _evaluate (same values).
-        self._g_lower_f = self.g_lower.tolist()
-        self._vz_f = self.varsigma_z.tolist()
-        self._vw_f = self.varsigma_omega.tolist()
-        self._it_f = self.iota_theta.tolist()
-        self._ig_f = self.iota_gamma.tolist()
-        self._no_r = np.zeros(m)  # r passed to the ψ̂ callables when the chain has no dynamic signal
+        # The gains of the compiled law (rows: see pptc._law), each padded to n entries.
+        gains = np.zeros((5, n))
+        for row, vals in ((G_LOWER, self.g_lower), (VARSIGMA_Z, self.varsigma_z), (VARSIGMA_OMEGA, self.varsigma_omega),
+                          (IOTA_THETA, self.iota_theta), (IOTA_GAMMA, self.iota_gamma)):
+            gains[row, : len(vals)] = vals
+        self._gains = gains
+        self._n_r = n_r
+        self._c_bar = float(chain.dynamic_signal.c_bar) if n_r else 0.0
+        self._d = float(chain.dynamic_signal.d) if n_r else 0.0
+        self._r_slice = self.layout.slices["r"][0]
+        self._no_r = np.zeros(m)  # r passed to the ψ̂ callables without a dynamic signal
         self._no_r.flags.writeable = False
+        self._zeros = np.zeros(m)  # Ῡ passed to the law without a dynamic signal (not read)
         self._time_cache: dict = {}
         self._prefetched: dict = {}
-        # True: the straightforward numpy path, for benchmarks and tests: (m,) arrays even for m = 1, no memo
-        self._array_lanes = False
 
     # ------------------------------------------------------------------ checks and initial state
     def funnel_ratio(self, t: float, x: np.ndarray) -> np.ndarray:
@@ -436,7 +439,7 @@ class PPTCController:
         vals = self._prefetched.get(t)
         if vals is None:
             cache = self._time_cache
-            vals = None if self._array_lanes else cache.get(t)
+            vals = cache.get(t)
             if vals is None:
                 d = self.design
                 vals = (
@@ -453,138 +456,26 @@ class PPTCController:
         return (*vals, y_d, dy_d)
 
     def _evaluate(self, t: float, state: np.ndarray, x: np.ndarray, initialise: bool) -> ControllerSignals:
-        """The law of Section 3.2, written once for m ≥ 1.
-
-        Each per-chain quantity is a "lane": a Python float when m = 1 (numpy's per-call overhead on
-        1-element arrays would dominate the cost of a right-hand side), an (m,) array otherwise. The
-        arithmetic below is the same expression, in the same order, for both kinds of lane.
-        """
-        m, n, s = self.m, self.n, self.scale
+        """The law of Section 3.2: the chain's known functions here (user callables, vectorised over the m
+        chains), the law itself in the compiled kernel :func:`pptc._law.law` (the only implementation)."""
+        m, n = self.m, self.n
         chain = self.chain
         rho_p, drho_p, sigma1, sigma2, eps, y_d, dy_d = self._time_signals(t)
-        eps2 = eps * eps
-        rho, drho = s * rho_p, s * drho_p  # funnel of the scaled chain
-        alpha_c_blk, theta_blk, gamma_blk, r_blk = self.layout.unpack(state)
-        r_arr = r_blk[:, 0] if r_blk.shape[1] else self._no_r
-
-        # Known functions of the chain (user callables, always called with (m, i) arrays).
-        scalar = m == 1 and not self._array_lanes
-        phi_sq, psi = [], []
+        x = np.ascontiguousarray(x, dtype=float)
+        r_arr = state[self._r_slice] if self._n_r else self._no_r
+        phi_sq = np.empty((m, n))
+        psi = np.empty((m, n))
         for i in range(n):
             xbar = x[:, : i + 1]
             phi = chain.regressors[i](xbar, t)
-            psi_a = chain.psi_state[i](xbar, r_arr, t)
-            psi_b = chain.psi_dynamic[i](xbar, r_arr, t)
-            if scalar and phi.shape[1] < 8:  # the same sums as numpy's, which adds < 8 terms in order
-                acc = 0.0
-                for v in phi[0].tolist():
-                    v = s * v  # φ̃_i = s φ_i
-                    acc += v * v
-                phi_sq.append(acc)  # φ_iᵀφ_i
-                psi.append(s * (float(psi_a[0]) + float(psi_b[0])))  # ψ̂_i1 + ψ̂_i2
-            else:
-                phi = s * phi  # φ̃_i = s φ_i, (m, r_i)
-                phi_sq.append(np.sum(phi * phi, axis=1))  # φ_iᵀφ_i
-                psi.append(s * (psi_a + psi_b))  # ψ̂_i1 + ψ̂_i2
+            phi_sq[:, i] = np.sum(phi * phi, axis=1)  # φ_iᵀφ_i (unscaled; the kernel applies s²)
+            psi[:, i] = chain.psi_state[i](xbar, r_arr, t) + chain.psi_dynamic[i](xbar, r_arr, t)  # ψ̂_i1 + ψ̂_i2
         ds = chain.dynamic_signal
-        upsilon = ds.upsilon_bar(x[:, 0]) if ds is not None else None
-
-        if scalar:
-            sqrt = math.sqrt
-            xv = x[0].tolist()
-            e = xv[0] - float(y_d[0])
-            ydot = float(dy_d[0])
-            xs = [s * v for v in xv]
-            ac = alpha_c_blk[0].tolist()
-            th = theta_blk[0].tolist()
-            ga = gamma_blk[0].tolist()
-            r = float(r_arr[0])
-            phi_sq = [float(v if isinstance(v, float) else v[0]) for v in phi_sq]
-            psi = [float(v if isinstance(v, float) else v[0]) for v in psi]
-            upsilon = float(upsilon[0]) if upsilon is not None else None
-            g_low, vz, vw, it, ig = self._g_lower_f, self._vz_f, self._vw_f, self._it_f, self._ig_f
-        else:
-            sqrt = np.sqrt
-            e = x[:, 0] - y_d
-            ydot = dy_d
-            xs_arr = s * x
-            xs = [xs_arr[:, i] for i in range(n)]
-            ac = [alpha_c_blk[:, j] for j in range(n - 1)]
-            th = [theta_blk[:, i] for i in range(n)]
-            ga = [gamma_blk[:, j] for j in range(n - 1)]
-            r = r_arr
-            g_low, vz, vw, it, ig = self.g_lower, self.varsigma_z, self.varsigma_omega, self.iota_theta, self.iota_gamma
-
-        z, omega, alpha, varphi = [], [], [], []
-        d_ac, d_th, d_ga = [], [], []
-        a_ac, a_th, a_ga = [], [], []  # the linear part a of each law, derivative = b − a·state (decay)
-        z1 = e / rho_p  # eq:z, z1 = (x1 - α0^c)/ρ, scale-free
-        lam = 1.0 / (1.0 - z1 * z1)  # λ = 1/(1 - z1²), below eq:V1dot
-        kappa_prev = None
-        u = None
-        for i in range(n):
-            if i == 0:
-                kappa = lam / (g_low[0] * rho)  # κ1 = λ/(g̲1 ρ), below eq:V1dot
-                zi = z1
-                zeta = zi / (4.0 * rho) - s * ydot - drho * zi  # ζ1 = z1/(4ρ) - ẏd - ρ̇ z1
-                # Φ1 = [φ1ᵀ, ψ̂11 + ψ̂12, z1/4]ᵀ
-                Phi_sq = phi_sq[0] + psi[0] * psi[0] + (zi / 4.0) ** 2
-                gain = vz[0] * sigma1 * rho * zi  # ς_{z1} σ1 ρ z1 in ᾱ1, eq:alpha1
-            else:
-                zi = xs[i] - ac[i - 1]  # eq:z, z_i = x_i - α^c_{i-1}
-                kappa = 1.0 / g_low[i]  # κ_i = 1/g̲_i, below eq:V2dot
-                zeta = zi / 4.0 - d_ac[i - 1]  # ζ_i = z_i/4 - α̇^c_{i-1}
-                # Φ_i = [(κ_{i-1}/κ_i) z_{i-1}, φ_iᵀ, ψ̂_i1 + ψ̂_i2, z_i/4]ᵀ
-                Phi_sq = (kappa_prev / kappa * z[i - 1]) ** 2 + phi_sq[i] + psi[i] * psi[i]
-                Phi_sq = Phi_sq + (zi / 4.0) ** 2
-                gain = vz[i] * sigma1 * zi  # ς_{z_i} σ1 z_i in ᾱ_i, eq:alphai / eq:u
-            z.append(zi)
-            kz = kappa * zi
-            varphi_i = kz * Phi_sq / sqrt(kz * kz * Phi_sq + eps2)  # φ_i, eq:ineq2 / eq:ineq22
-            varphi.append(varphi_i)
-            abar = gain + zeta + th[i] * varphi_i  # ᾱ_i, eq:alpha1 / eq:alphai / eq:u
-            a = kz * abar
-            alpha_i = -a * abar / (g_low[i] * sqrt(a * a + eps2))  # eq:alpha1 / eq:alphai / eq:u
-            # eq:theta1 / eq:thetai / eq:thetan: ϑ̂̇_i = ι κ_i z_i φ_i - 2ι σ2 ϑ̂_i
-            d_th.append(it[i] * (kz * varphi_i - 2.0 * sigma2 * th[i]))
-            a_th.append(2.0 * it[i] * sigma2)
-            if i < n - 1:
-                if initialise:
-                    alpha_c_blk[:, i] = alpha_i  # α^c_i(0) = α_i(0), written into the state
-                    ac[i] = alpha_c_blk[0, i] if scalar else alpha_c_blk[:, i]
-                w = ac[i] - alpha_i  # eq:w, ω_i = α^c_i - α_i
-                g2 = ga[i] ** 2
-                # eq:filter1 / eq:filteri: α̇^c = -ς_ω σ1 ω - κ ω - γ̂² ω / sqrt(γ̂² ω² + ε²)
-                k_filter = vw[i] * sigma1 + kappa
-                d_ac.append(-k_filter * w - g2 * w / sqrt(g2 * w * w + eps2))
-                a_ac.append(k_filter)  # linear part in α^c (α_i held)
-                # eq:gamma1 / eq:gammai: γ̂̇ = ι |ω| - 2ι σ2 γ̂
-                d_ga.append(ig[i] * (abs(w) - 2.0 * sigma2 * ga[i]))
-                a_ga.append(2.0 * ig[i] * sigma2)
-                omega.append(w)
-                alpha.append(alpha_i)
-            else:
-                u = alpha_i  # eq:u
-            kappa_prev = kappa
-        d_r, a_r = [], []
-        if ds is not None:
-            d_r.append(-ds.c_bar * r + upsilon + ds.d)  # Lemma 1: ṙ = -c̄ r + Ῡ(x1) + d
-            a_r.append(ds.c_bar)
-
-        if scalar:
-            deriv = np.array(d_ac + d_th + d_ga + d_r)
-            decay = np.array(a_ac + a_th + a_ga + a_r, dtype=float)
-            return ControllerSignals(
-                u=np.array([u]), derivative=deriv, e=np.array([e]), rho=rho_p, z=np.array([z]),
-                omega=np.array([omega]).reshape(1, n - 1), alpha=np.array([alpha]).reshape(1, n - 1),
-                varphi=np.array([varphi]), lam=np.array([lam]), sigma1=sigma1, sigma2=sigma2, epsilon=eps,
-                decay=decay,
-            )
-        deriv = self.layout.assemble(alpha_c=d_ac, theta_hat=d_th, gamma_hat=d_ga, r=d_r)
-        decay = self.layout.assemble(alpha_c=a_ac, theta_hat=a_th, gamma_hat=a_ga, r=a_r)
-        zeros = np.zeros((m, 0))
+        upsilon = np.asarray(ds.upsilon_bar(x[:, 0]), dtype=float) if ds is not None else self._zeros
+        u, deriv, decay, e, z, omega, alpha, varphi, lam = law(
+            rho_p, drho_p, sigma1, sigma2, eps, x, np.array(y_d, dtype=float), np.array(dy_d, dtype=float), state,
+            phi_sq, psi, upsilon, self._gains, self.scale, self._n_r, self._c_bar, self._d, initialise)
         return ControllerSignals(
-            u=u, derivative=deriv, e=e, rho=rho_p, z=np.stack(z, axis=1),
-            omega=np.stack(omega, axis=1) if omega else zeros, alpha=np.stack(alpha, axis=1) if alpha else zeros,
-            varphi=np.stack(varphi, axis=1), lam=lam, sigma1=sigma1, sigma2=sigma2, epsilon=eps, decay=decay,
+            u=u, derivative=deriv, e=e, rho=rho_p, z=z, omega=omega, alpha=alpha, varphi=varphi, lam=lam,
+            sigma1=sigma1, sigma2=sigma2, epsilon=eps, decay=decay,
         )

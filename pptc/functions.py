@@ -2,7 +2,9 @@ r"""Time functions of the method: performance-rate functions, ε families, the v
 
 Every function here is a small frozen dataclass with ``value(t)`` and ``derivative(t)``
 (the :class:`TimeFunction` protocol), vectorised over ``t`` (scalar in, float out;
-array in, array out).
+array in, array out). The value and derivative of the built-in functions come from one compiled
+kernel, :func:`time_signal` (numba), which the compiled closed loop of :mod:`pptc.compiled` calls
+too; each class names its kernel parameters in ``spec``.
 
 * :class:`PerformanceRate` -- μ(t) of Definition 1, the example ``eq:mu``, with exact first
   and second derivatives. :func:`performance_function` builds ρ(t) (decreasing, ρ₀ → ρ_T) and
@@ -15,10 +17,13 @@ array in, array out).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from numba import njit
 
 from pptc._validate import finite, positive
 
@@ -47,6 +52,76 @@ class TimeFunction(Protocol):
 def _out(t, arr):
     """Return a Python float for scalar ``t`` and an array otherwise."""
     return float(arr) if np.ndim(t) == 0 else arr
+
+
+# ------------------------------------------------------------------ compiled kernels
+# The value and derivative of every built-in time function are computed by one compiled kernel,
+# ``time_signal(kind, p, t)``: the classes below call it from Python (scalars and arrays), and the
+# compiled closed loop (pptc.compiled) calls it from machine code. ``spec`` gives (kind, p).
+KIND_PERFORMANCE_RATE, KIND_EXP_EPSILON, KIND_FLOORED_EPSILON, KIND_LEAKAGE, KIND_EXP_FUNNEL, KIND_CONSTANT = range(6)
+SPEC_SIZE = 8  # length of a parameter vector p
+
+
+@njit(cache=True)
+def _mu(t, mu0, muT, T, upsilon):
+    """(μ, μ̇) of eq:mu."""
+    if t < T:
+        v2 = upsilon * upsilon
+        a = T - t
+        D = a * a + v2 * t * t  # = (υ²+1)t² + T² − 2Tt > 0
+        return muT + (mu0 - muT) * (a * a / D), (mu0 - muT) * (-2.0 * v2 * T * t * a / (D * D))
+    return muT, 0.0
+
+
+@njit(cache=True)
+def _epsilon(kind, a, b, c, t):
+    """(ε, ε̇): kind 1 ε₀e^{−at} with p = (a, ε₀); kind 2 ε_min + (ε₀ − ε_min)e^{−at} with p = (a, ε_min, ε₀)."""
+    decay = math.exp(-a * t)
+    if kind == 1:
+        return b * decay, -a * b * decay
+    return b + (c - b) * decay, -a * (c - b) * decay
+
+
+@njit(cache=True)
+def time_signal(kind, p, t):
+    """(value, derivative) at t of the built-in time function ``kind`` with parameters ``p``."""
+    if kind == 0:  # PerformanceRate (μ₀, μ_T, T, υ)
+        return _mu(t, p[0], p[1], p[2], p[3])
+    if kind == 1 or kind == 2:  # ExponentialEpsilon, FlooredExponentialEpsilon
+        return _epsilon(kind, p[0], p[1], p[2], t)
+    if kind == 3:  # VanishingLeakage: σ(t) for t < T, σ̄ ε(t − T) after (μ₀, σ̄, T, υ, ε kind, ε p)
+        if t < p[2]:
+            return _mu(t, p[0], p[1], p[2], p[3])
+        v, d = _epsilon(int(p[4]), p[5], p[6], p[7], t - p[2])
+        return p[1] * v, p[1] * d
+    if kind == 4:  # ExponentialFunnel (ρ₀, ρ_∞, l)
+        decay = math.exp(-p[2] * t)
+        return (p[0] - p[1]) * decay + p[1], -p[2] * (p[0] - p[1]) * decay
+    return p[0], 0.0  # Constant (level)
+
+
+@njit(cache=True)
+def _time_signal_array(kind, p, t):
+    out = np.empty((2, t.size))
+    for k in range(t.size):
+        out[0, k], out[1, k] = time_signal(kind, p, t[k])
+    return out
+
+
+def _spec(kind: int, *params: float) -> tuple[int, np.ndarray]:
+    p = np.zeros(SPEC_SIZE)
+    p[: len(params)] = params
+    p.flags.writeable = False
+    return kind, p
+
+
+def _evaluate(spec: tuple[int, np.ndarray], t, which: int):
+    """Column ``which`` (0 value, 1 derivative) of ``time_signal`` at t (float in, float out; array in, array out)."""
+    kind, p = spec
+    if np.ndim(t) == 0:
+        return float(time_signal(kind, p, float(t))[which])
+    t_arr = np.asarray(t, dtype=float)
+    return _time_signal_array(kind, p, np.ascontiguousarray(t_arr.ravel()))[which].reshape(t_arr.shape)
 
 
 @dataclass(frozen=True)
@@ -89,6 +164,19 @@ class PerformanceRate:
         if self.mu_0 == self.mu_T:
             raise ValueError(f"mu_0 and mu_T must differ (Definition 1 needs a strictly monotone μ), got {self.mu_0}")
 
+    @cached_property
+    def spec(self) -> tuple[int, np.ndarray]:
+        """(kind, parameters) of the compiled kernel :func:`time_signal`."""
+        return _spec(KIND_PERFORMANCE_RATE, self.mu_0, self.mu_T, self.T, self.upsilon)
+
+    def value(self, t):
+        """μ(t)."""
+        return _evaluate(self.spec, t, 0)
+
+    def derivative(self, t):
+        """μ̇(t), exact."""
+        return _evaluate(self.spec, t, 1)
+
     def _parts(self, t):
         t = np.asarray(t, dtype=float)
         T, v2 = self.T, self.upsilon**2
@@ -97,18 +185,6 @@ class PerformanceRate:
         a = T - tt
         D = a * a + v2 * tt * tt
         return t, before, tt, a, D, v2
-
-    def value(self, t):
-        """μ(t)."""
-        t, before, _, a, D, _ = self._parts(t)
-        f = np.where(before, a * a / D, 0.0)
-        return _out(t, self.mu_T + (self.mu_0 - self.mu_T) * f)
-
-    def derivative(self, t):
-        """μ̇(t), exact."""
-        t, before, tt, a, D, v2 = self._parts(t)
-        df = np.where(before, -2.0 * v2 * self.T * tt * a / (D * D), 0.0)
-        return _out(t, (self.mu_0 - self.mu_T) * df)
 
     def second_derivative(self, t):
         """μ̈(t), exact for t ≠ T (at t = T the right-hand value 0 is returned)."""
@@ -157,11 +233,15 @@ class ExponentialEpsilon:
         object.__setattr__(self, "rate", positive("epsilon.rate", self.rate))
         object.__setattr__(self, "initial", positive("epsilon.initial", self.initial))
 
+    @cached_property
+    def spec(self) -> tuple[int, np.ndarray]:
+        return _spec(KIND_EXP_EPSILON, self.rate, self.initial)
+
     def value(self, t):
-        return _out(t, self.initial * np.exp(-self.rate * np.asarray(t, dtype=float)))
+        return _evaluate(self.spec, t, 0)
 
     def derivative(self, t):
-        return _out(t, -self.rate * self.initial * np.exp(-self.rate * np.asarray(t, dtype=float)))
+        return _evaluate(self.spec, t, 1)
 
 
 @dataclass(frozen=True)
@@ -184,13 +264,15 @@ class FlooredExponentialEpsilon:
         if not self.floor < self.initial:
             raise ValueError(f"epsilon.floor must be < epsilon.initial={self.initial}, got {self.floor}")
 
+    @cached_property
+    def spec(self) -> tuple[int, np.ndarray]:
+        return _spec(KIND_FLOORED_EPSILON, self.rate, self.floor, self.initial)
+
     def value(self, t):
-        decay = np.exp(-self.rate * np.asarray(t, dtype=float))
-        return _out(t, self.floor + (self.initial - self.floor) * decay)
+        return _evaluate(self.spec, t, 0)
 
     def derivative(self, t):
-        decay = np.exp(-self.rate * np.asarray(t, dtype=float))
-        return _out(t, -self.rate * (self.initial - self.floor) * decay)
+        return _evaluate(self.spec, t, 1)
 
 
 @dataclass(frozen=True)
@@ -208,13 +290,32 @@ class VanishingLeakage:
     rate: PerformanceRate
     epsilon: TimeFunction
 
+    def __post_init__(self):
+        if not isinstance(self.rate, PerformanceRate):
+            raise TypeError(f"leakage rate must be a PerformanceRate (its T and sigma_bar are used), got {self.rate!r}")
+        if not isinstance(self.epsilon, TimeFunction):
+            raise TypeError(f"leakage epsilon must have value(t) and derivative(t), got {self.epsilon!r}")
+
+    @cached_property
+    def spec(self) -> tuple[int, np.ndarray] | None:
+        """The compiled kernel's (kind, parameters) when ε is a built-in family, else None."""
+        eps = getattr(self.epsilon, "spec", None)
+        if not isinstance(self.epsilon, ExponentialEpsilon | FlooredExponentialEpsilon) or eps is None:
+            return None
+        r = self.rate
+        return _spec(KIND_LEAKAGE, r.mu_0, r.mu_T, r.T, r.upsilon, eps[0], *eps[1][:3])
+
     def value(self, t):
+        if self.spec is not None:
+            return _evaluate(self.spec, t, 0)
         t_arr = np.asarray(t, dtype=float)
         T = self.rate.T
         after = self.rate.mu_T * np.asarray(self.epsilon.value(np.maximum(t_arr - T, 0.0)))
         return _out(t, np.where(t_arr < T, self.rate.value(t_arr), after))
 
     def derivative(self, t):
+        if self.spec is not None:
+            return _evaluate(self.spec, t, 1)
         t_arr = np.asarray(t, dtype=float)
         T = self.rate.T
         after = self.rate.mu_T * np.asarray(self.epsilon.derivative(np.maximum(t_arr - T, 0.0)))
@@ -236,13 +337,15 @@ class ExponentialFunnel:
         if not self.rho_inf < self.rho_0:
             raise ValueError(f"rho_inf must be < rho_0, got rho_inf={self.rho_inf}, rho_0={self.rho_0}")
 
+    @cached_property
+    def spec(self) -> tuple[int, np.ndarray]:
+        return _spec(KIND_EXP_FUNNEL, self.rho_0, self.rho_inf, self.rate)
+
     def value(self, t):
-        decay = np.exp(-self.rate * np.asarray(t, dtype=float))
-        return _out(t, (self.rho_0 - self.rho_inf) * decay + self.rho_inf)
+        return _evaluate(self.spec, t, 0)
 
     def derivative(self, t):
-        decay = np.exp(-self.rate * np.asarray(t, dtype=float))
-        return _out(t, -self.rate * (self.rho_0 - self.rho_inf) * decay)
+        return _evaluate(self.spec, t, 1)
 
 
 @dataclass(frozen=True)
@@ -254,8 +357,12 @@ class Constant:
     def __post_init__(self):
         object.__setattr__(self, "level", finite("level", self.level))
 
+    @cached_property
+    def spec(self) -> tuple[int, np.ndarray]:
+        return _spec(KIND_CONSTANT, self.level)
+
     def value(self, t):
-        return _out(t, np.full(np.shape(t), self.level))
+        return _evaluate(self.spec, t, 0)
 
     def derivative(self, t):
-        return _out(t, np.zeros(np.shape(t)))
+        return _evaluate(self.spec, t, 1)

@@ -28,6 +28,16 @@ import numpy as np
 from scipy import integrate
 
 from pptc._validate import positive
+from pptc.compiled import (
+    BREACHED,
+    FINISHED,
+    NONFINITE_RHS,
+    NONFINITE_STATE,
+    RUNNING,
+    CompiledLoop,
+    RK45Dense,
+    compile_reason,
+)
 
 __all__ = ["Adaptive", "ClosedLoop", "FixedStep", "Plant", "SimulationResult", "simulate"]
 
@@ -98,6 +108,7 @@ class SimulationResult:
         status is "completed", "funnel_breached", "non_finite", "solver_failed" or "interrupted".
     t_stop : float, time at which the run stopped (t_eval[-1] when completed)
     n_rhs : int, number of closed-loop right-hand-side evaluations
+    engine : str, "compiled" or "python": how the right-hand side was evaluated
     """
 
     t: np.ndarray
@@ -122,23 +133,41 @@ class SimulationResult:
     message: str
     t_stop: float
     n_rhs: int
+    engine: str
 
     def at(self, t: float) -> int:
         """Index of the output sample closest to time t."""
         return int(np.argmin(np.abs(self.t - t)))
 
 
-class ClosedLoop:
-    """Plant and controller stacked into one ODE: y = [x_plant, x_controller, ∫u²]."""
+Engine = Literal["auto", "compiled", "python"]
 
-    def __init__(self, plant: Plant, controller):
+
+class ClosedLoop:
+    """Plant and controller stacked into one ODE: y = [x_plant, x_controller, ∫u²].
+
+    ``engine`` chooses how :meth:`rhs` is evaluated: ``"python"`` calls the plant's and the
+    controller's methods; ``"compiled"`` makes one call into :class:`pptc.compiled.CompiledLoop`
+    (the same law, time functions and plant functions, compiled together; a TypeError says why a
+    loop cannot be compiled); ``"auto"`` compiles when :func:`pptc.compiled.compile_reason` finds
+    nothing against it. Either way the outputs (:meth:`signals`) and the funnel test come from the
+    controller's own methods. ``self.engine`` holds the engine used.
+    """
+
+    def __init__(self, plant: Plant, controller, engine: Engine = "python"):
         if not isinstance(plant, Plant):
             raise TypeError(f"plant must have state_size, derivative(t, x, u) and chain_state(t, x), got {plant!r}")
+        if engine not in ("auto", "compiled", "python"):
+            raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
         self.plant, self.controller = plant, controller
         self.np_, self.nc = int(plant.state_size), controller.layout.size
         self.m = controller.m
         self.size = self.np_ + self.nc + self.m
         self.n_rhs = 0
+        if engine == "auto":
+            engine = "compiled" if compile_reason(plant, controller) is None else "python"
+        self.engine = engine
+        self.compiled = CompiledLoop(plant, controller) if engine == "compiled" else None
 
     def split(self, y: np.ndarray):
         return y[: self.np_], y[self.np_ : self.np_ + self.nc], y[self.np_ + self.nc :]
@@ -150,18 +179,35 @@ class ClosedLoop:
         if not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be finite, got {x0.tolist()}")
         xc0 = self.controller.initial_state(t0, self.plant.chain_state(t0, x0), **controller_init)
-        return np.concatenate([x0, xc0, np.zeros(self.m)])
+        y0 = np.concatenate([x0, xc0, np.zeros(self.m)])
+        if self.compiled is not None:
+            # Compile now (numba compiles at the first call), so that a plant or chain function numba
+            # cannot type fails here, before the run, and check that both paths agree at y0.
+            try:
+                dy = self.compiled(t0, y0)
+            except Exception as exc:  # numba's typing errors have many classes
+                raise TypeError(f"the compiled closed loop could not be built: {exc}") from exc
+            dy_py = self._python_rhs(t0, y0)
+            if dy.shape != dy_py.shape or not np.allclose(dy, dy_py, rtol=1e-9, atol=1e-12, equal_nan=True):
+                raise ValueError(
+                    "the compiled closed loop disagrees with the Python one at t0 (do the plant's derivative and"
+                    f" chain_state call its kernels?): max difference {np.max(np.abs(dy - dy_py)):.3g}"
+                )
+        return y0
 
     def signals(self, t: float, y: np.ndarray):
         xp, xc, _ = self.split(y)
         return self.controller.evaluate(t, xc, self.plant.chain_state(t, xp))
 
-    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        self.n_rhs += 1
+    def _python_rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         xp, xc, _ = self.split(y)
         sig = self.controller.evaluate(t, xc, self.plant.chain_state(t, xp))
         dxp = self.plant.derivative(t, xp, sig.u)
-        dy = np.concatenate([dxp, sig.derivative, sig.u * sig.u])
+        return np.concatenate([dxp, sig.derivative, sig.u * sig.u])
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        self.n_rhs += 1
+        dy = self.compiled(t, y) if self.compiled is not None else self._python_rhs(t, y)
         # A finite sum means every entry is finite (one scalar test instead of an array test); a
         # non-finite sum can also be an overflow of finite entries, so then check them one by one.
         if not math.isfinite(dy.sum()) and not np.all(np.isfinite(dy)):
@@ -169,7 +215,11 @@ class ClosedLoop:
         return dy
 
     def prefetch(self, times) -> None:
-        """Tell the controller the times the solver will evaluate next (optional part of its contract)."""
+        """Tell the controller the times the solver will evaluate next (optional part of its contract).
+
+        Skipped by the compiled engine, which evaluates the time functions in machine code."""
+        if self.compiled is not None:
+            return
         hook = getattr(self.controller, "prefetch_time_signals", None)
         if hook is not None:
             hook(times)
@@ -220,6 +270,76 @@ def _rk_stage_times(ode, nodes: np.ndarray) -> np.ndarray:
     return np.concatenate([t + nodes[1:] * h, [t + h, t_new]])
 
 
+def _breach_status(loop: ClosedLoop, t_b: float, y_b) -> tuple[str, str]:
+    ratio = loop.breach(t_b, y_b) if np.all(np.isfinite(y_b)) else np.full(loop.m, np.nan)
+    k = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
+    return "funnel_breached", f"funnel breached at t = {t_b:.9g} s: |z1| = |e|/rho reached 1 (chain {k})"
+
+
+def _solver_failed(loop: ClosedLoop, t: float, y: np.ndarray, msg: str) -> tuple[str, str, float]:
+    """Status of a solver that gave up at (t, y): a breach when |z1| had met the barrier, else solver_failed."""
+    status, message = "solver_failed", f"solver failed at t = {t:.9g} s: {msg}"
+    ratios = loop.breach(t, y) if np.all(np.isfinite(y)) else np.zeros(loop.m)
+    ratio, k = float(np.max(ratios)), int(np.argmax(ratios))
+    if ratio > BARRIER_LIMIT:
+        # The barrier gain λ = 1/(1 − z1²) grew without bound: the error met the funnel.
+        status = "funnel_breached"
+        message = (f"funnel breached at t = {t:.9g} s: |z1| = |e|/rho = {ratio:.6f} reached the"
+                   f" barrier (chain {k}) and the solver could not continue ({msg})")
+    return status, message, t
+
+
+def _stop_at_breach(loop, dense, t_old, t_new, t_eval, i_next, times, states) -> tuple[str, str, float]:
+    """Locate a breach inside the step (t_old, t_new], keep the outputs before it; returns the status."""
+    t_b = _bisect_breach(loop, dense, t_old, t_new)
+    while i_next < t_eval.size and t_eval[i_next] < t_b:
+        times.append(float(t_eval[i_next]))
+        states.append(dense(t_eval[i_next]))
+        i_next += 1
+    status, message = _breach_status(loop, t_b, dense(t_b))
+    return status, message, t_b
+
+
+def _compiled_rk45(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states, last_good, progress):
+    """RK45 stepped in compiled code (:meth:`pptc.compiled.CompiledLoop.rk45_chunk`), in chunks of steps.
+
+    scipy's RK45 picks the first step (its ``select_initial_step``, two right-hand sides); the steps are
+    then taken in machine code with scipy's tableau and step control, and control returns here between
+    chunks (progress, Ctrl-C) or when a step ends in a breach, a non-finite value or a failure.
+    """
+    t_end = float(t_eval[-1])
+    ode = integrate.RK45(loop.rhs, float(t_eval[0]), y0, t_end, rtol=solver.rtol, atol=solver.atol,
+                         max_step=solver.max_step)
+    t, y, f, h_abs = ode.t, np.ascontiguousarray(ode.y), np.ascontiguousarray(ode.f), ode.h_abs
+    Y_out = np.empty((t_eval.size, y0.size))
+    i_next = 1
+    while True:
+        code, t, y, f, h_abs, i_new, n_rhs, t_old, y_old, Q, dy = loop.compiled.rk45_chunk(
+            t, y, f, h_abs, t_end, solver.rtol, solver.atol, solver.max_step, t_eval, i_next, Y_out)
+        loop.n_rhs += n_rhs
+        for k in range(i_next, i_new):
+            times.append(float(t_eval[k]))
+            states.append(Y_out[k].copy())
+        i_next = i_new
+        if code == RUNNING or code == FINISHED:
+            last_good[:] = [t, y.copy()]
+            if progress is not None:
+                progress(t)
+            if code == FINISHED:
+                return "completed", "", t_end
+        elif code == BREACHED:
+            last_good[:] = [t_old, y_old.copy()]
+            return _stop_at_breach(loop, RK45Dense(t_old, t, y_old, Q), t_old, t, t_eval, i_next, times, states)
+        elif code == NONFINITE_RHS:
+            last_good[:] = [t_old, y_old.copy()]
+            raise NonFiniteError(t, loop.describe_nonfinite(dy))
+        elif code == NONFINITE_STATE:
+            last_good[:] = [t_old, y_old.copy()]
+            raise NonFiniteError(t, loop.describe_nonfinite(y))
+        else:  # STEP_TOO_SMALL, as scipy words it
+            return _solver_failed(loop, t, y, "Required step size is less than spacing between numbers.")
+
+
 def _bisect_breach(loop: ClosedLoop, dense, t_lo: float, t_hi: float, iters: int = 60) -> float:
     """First time in (t_lo, t_hi] where max |z₁| reaches 1, on the step's dense output."""
     for _ in range(iters):
@@ -241,6 +361,7 @@ def simulate(
     t_eval: np.ndarray,
     solver: Adaptive | FixedStep = Adaptive(),
     progress: Callable[[float], None] | None = None,
+    engine: Engine = "auto",
     **controller_init,
 ) -> SimulationResult:
     """Simulate the closed loop from ``x0`` at ``t_eval[0]`` and sample it at ``t_eval``.
@@ -259,6 +380,9 @@ def simulate(
         Integration method.
     progress : callable, optional
         Called with the current time after each solver step (for progress bars).
+    engine : {"auto", "compiled", "python"}
+        How the right-hand side is evaluated (see :class:`ClosedLoop`): "auto" compiles the loop when
+        every part can be compiled (:mod:`pptc.compiled`), else calls the Python methods.
     **controller_init
         Passed to ``controller.initial_state`` (e.g. ``theta_hat0``).
 
@@ -272,18 +396,13 @@ def simulate(
         raise ValueError("t_eval must be a finite, strictly increasing 1-D array with at least 2 times")
     if not isinstance(solver, Adaptive | FixedStep):
         raise TypeError(f"solver must be Adaptive(...) or FixedStep(...), got {solver!r}")
-    loop = ClosedLoop(plant, controller)
+    loop = ClosedLoop(plant, controller, engine=engine)
     y0 = loop.initial_state(float(t_eval[0]), x0, **controller_init)
 
     times: list[float] = [float(t_eval[0])]
     states: list[np.ndarray] = [y0.copy()]
     status, message, t_stop = "completed", "", float(t_eval[-1])
     last_good = [float(t_eval[0]), y0]  # the latest accepted state, kept when a run stops between samples
-
-    def stop_breach(t_b: float, y_b):
-        ratio = loop.breach(t_b, y_b) if np.all(np.isfinite(y_b)) else np.full(loop.m, np.nan)
-        k = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
-        return ("funnel_breached", f"funnel breached at t = {t_b:.9g} s: |z1| = |e|/rho reached 1 (chain {k})")
 
     try:
         if isinstance(solver, FixedStep):
@@ -305,7 +424,7 @@ def simulate(
                     if not np.all(np.isfinite(y_new)):
                         raise NonFiniteError(tb, loop.describe_nonfinite(y_new))
                     if np.max(loop.breach(tb, y_new)) >= 1.0:
-                        status, message = stop_breach(tb, y_new)
+                        status, message = _breach_status(loop, tb, y_new)
                         t_stop = tb
                         raise StopIteration
                     y = y_new
@@ -315,6 +434,8 @@ def simulate(
                 states.append(y.copy())
                 if progress is not None:
                     progress(t)
+        elif loop.compiled is not None and solver.method == "RK45":
+            status, message, t_stop = _compiled_rk45(loop, solver, t_eval, y0, times, states, last_good, progress)
         else:
             cls = getattr(integrate, solver.method)
             ode = cls(loop.rhs, float(t_eval[0]), y0, float(t_eval[-1]), rtol=solver.rtol, atol=solver.atol,
@@ -327,29 +448,17 @@ def simulate(
                     loop.prefetch(_rk_stage_times(ode, nodes))
                 msg = ode.step()
                 if ode.status == "failed":
-                    status, message, t_stop = "solver_failed", f"solver failed at t = {ode.t:.9g} s: {msg}", ode.t
-                    ratios = loop.breach(ode.t, ode.y) if np.all(np.isfinite(ode.y)) else np.zeros(loop.m)
-                    ratio, k = float(np.max(ratios)), int(np.argmax(ratios))
-                    if ratio > BARRIER_LIMIT:
-                        # The barrier gain λ = 1/(1 − z1²) grew without bound: the error met the funnel.
-                        status = "funnel_breached"
-                        message = (f"funnel breached at t = {ode.t:.9g} s: |z1| = |e|/rho = {ratio:.6f} reached the"
-                                   f" barrier (chain {k}) and the solver could not continue ({msg})")
+                    status, message, t_stop = _solver_failed(loop, ode.t, ode.y, msg)
                     break
                 if not np.all(np.isfinite(ode.y)):
                     raise NonFiniteError(ode.t, loop.describe_nonfinite(ode.y))
                 dense = None
-                if np.max(loop.breach(ode.t, ode.y)) < 1.0:
+                breached = np.max(loop.breach(ode.t, ode.y)) >= 1.0
+                if not breached:
                     last_good[:] = [ode.t, ode.y.copy()]
-                if np.max(loop.breach(ode.t, ode.y)) >= 1.0:
+                else:
                     dense = ode.dense_output()
-                    t_b = _bisect_breach(loop, dense, t_old, ode.t)
-                    while i_next < t_eval.size and t_eval[i_next] < t_b:
-                        times.append(float(t_eval[i_next]))
-                        states.append(dense(t_eval[i_next]))
-                        i_next += 1
-                    status, message = stop_breach(t_b, dense(t_b))
-                    t_stop = t_b
+                    status, message, t_stop = _stop_at_breach(loop, dense, t_old, ode.t, t_eval, i_next, times, states)
                     break
                 if i_next < t_eval.size and t_eval[i_next] <= ode.t:
                     dense = dense or ode.dense_output()
@@ -380,11 +489,20 @@ def simulate(
 def _collect(loop: ClosedLoop, t: np.ndarray, Y: np.ndarray, status: str, message: str, t_stop: float):
     ctrl = loop.controller
     N, m, n = t.size, ctrl.m, ctrl.n
-    rows = [loop.signals(float(tk), yk) for tk, yk in zip(t, Y, strict=True)]
     xp = Y[:, : loop.np_]
     xc = Y[:, loop.np_ : loop.np_ + loop.nc]
     alpha_c, theta_hat, gamma_hat, r = ctrl.layout.unpack(xc)
-    chain = np.stack([loop.plant.chain_state(float(tk), xk) for tk, xk in zip(t, xp, strict=True)])
+    if loop.compiled is not None:
+        sig = loop.compiled.signals(t, Y)  # the same kernels as controller.evaluate, over all samples at once
+    else:
+        rows = [loop.signals(float(tk), yk) for tk, yk in zip(t, Y, strict=True)]
+        sig = dict(
+            chain_state=np.stack([loop.plant.chain_state(float(tk), xk) for tk, xk in zip(t, xp, strict=True)]),
+            u=np.array([s.u for s in rows]), e=np.array([s.e for s in rows]), rho=np.array([s.rho for s in rows]),
+            z=np.array([s.z for s in rows]), omega=np.array([s.omega for s in rows]),
+            alpha=np.array([s.alpha for s in rows]), sigma1=np.array([s.sigma1 for s in rows]),
+            sigma2=np.array([s.sigma2 for s in rows]), epsilon=np.array([s.epsilon for s in rows]),
+        )
     if status == "completed":
         # a controller without a funnel (the conventional DSC: ``funnel`` is None) has none to keep
         kept = ", funnel kept" if getattr(ctrl, "funnel", ctrl) is not None else ""
@@ -392,24 +510,25 @@ def _collect(loop: ClosedLoop, t: np.ndarray, Y: np.ndarray, status: str, messag
     return SimulationResult(
         t=t,
         plant_state=xp,
-        chain_state=chain.reshape(N, m, n),
-        u=np.array([s.u for s in rows]),
-        e=np.array([s.e for s in rows]),
-        rho=np.array([s.rho for s in rows]),
-        z=np.array([s.z for s in rows]),
-        omega=np.array([s.omega for s in rows]).reshape(N, m, n - 1),
-        alpha=np.array([s.alpha for s in rows]).reshape(N, m, n - 1),
+        chain_state=np.asarray(sig["chain_state"]).reshape(N, m, n),
+        u=sig["u"],
+        e=sig["e"],
+        rho=sig["rho"],
+        z=sig["z"],
+        omega=np.asarray(sig["omega"]).reshape(N, m, n - 1),
+        alpha=np.asarray(sig["alpha"]).reshape(N, m, n - 1),
         alpha_c=np.array(alpha_c),
         theta_hat=np.array(theta_hat),
         gamma_hat=np.array(gamma_hat),
         r=np.array(r),
-        sigma1=np.array([s.sigma1 for s in rows]),
-        sigma2=np.array([s.sigma2 for s in rows]),
-        epsilon=np.array([s.epsilon for s in rows]),
+        sigma1=sig["sigma1"],
+        sigma2=sig["sigma2"],
+        epsilon=sig["epsilon"],
         energy=Y[:, loop.np_ + loop.nc :],
         success=status == "completed",
         status=status,
         message=message,
         t_stop=float(t_stop),
         n_rhs=loop.n_rhs,
+        engine=loop.engine,
     )

@@ -26,6 +26,7 @@ Controllers (``controllers`` selects them, by name):
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import time
@@ -33,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 import pptc
 from pptc.baselines import AdaptiveDSC, DSCDesign
@@ -64,50 +66,78 @@ CONTROLLERS = (
 FAST_SOLVER = SolverConfig(method="RK45", rtol=1e-6, atol=1e-8)
 
 
+@njit(cache=True)
+def example2_derivative(t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """(ξ̇, ẋ₁, ẋ₂) of the plant (compiled; :meth:`Example2Plant.derivative` calls it)."""
+    xi, x1, x2 = x[0], x[1], x[2]
+    uu = u[0]
+    d_xi = -xi + 0.5 * x1 * x1 * math.sin(x1 * t)
+    delta1 = 0.2 * xi * x1 * math.sin(x2 * t)
+    delta2 = 0.1 * xi * math.cos(0.5 * x2 * t)
+    d_x1 = x1 * math.exp(-0.5 * x1) + (1.0 + x1 * x1) * x2 + delta1
+    d_x2 = x1 * x2 * x2 + (3.0 - math.cos(x1 * x2)) * uu + delta2
+    return np.array([d_xi, d_x1, d_x2])
+
+
+@njit(cache=True)
+def example2_chain_state(t: float, x: np.ndarray) -> np.ndarray:
+    """The chain states (x₁, x₂), shape (1, 2)."""
+    out = np.empty((1, 2))
+    out[0, 0] = x[1]
+    out[0, 1] = x[2]
+    return out
+
+
 class Example2Plant:
-    """The plant of Example 2; state (ξ, x₁, x₂), chain state (x₁, x₂) (m = 1, n = 2)."""
+    """The plant of Example 2; state (ξ, x₁, x₂), chain state (x₁, x₂) (m = 1, n = 2).
+
+    The dynamics are numba functions (``derivative_kernel``, ``chain_state_kernel``), so that
+    :func:`pptc.simulate` can compile the whole loop (:mod:`pptc.compiled`); the methods call them.
+    """
 
     state_size = 3
+    derivative_kernel = staticmethod(example2_derivative)
+    chain_state_kernel = staticmethod(example2_chain_state)
 
     def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        xi, x1, x2 = x.tolist()
-        uu = float(u[0])
-        d_xi = -xi + 0.5 * x1 * x1 * math.sin(x1 * t)
-        delta1 = 0.2 * xi * x1 * math.sin(x2 * t)
-        delta2 = 0.1 * xi * math.cos(0.5 * x2 * t)
-        d_x1 = x1 * math.exp(-0.5 * x1) + (1.0 + x1 * x1) * x2 + delta1
-        d_x2 = x1 * x2 * x2 + (3.0 - math.cos(x1 * x2)) * uu + delta2
-        return np.array([d_xi, d_x1, d_x2])
+        return example2_derivative(float(t), np.asarray(x, dtype=float), np.asarray(u, dtype=float))
 
     def chain_state(self, t: float, x: np.ndarray) -> np.ndarray:
-        return x[1:3].reshape(1, 2)
+        return example2_chain_state(float(t), np.asarray(x, dtype=float))
 
 
+# What the controller is told, as numba functions (callable from Python with (m, i) arrays, and compiled).
+@njit(cache=True)
 def _phi1(xbar: np.ndarray, t: float) -> np.ndarray:
     x1 = xbar[:, 0]
-    return (x1 * np.exp(-0.5 * x1))[:, None]  # φ₁ = x₁ exp(−0.5 x₁)
+    return (x1 * np.exp(-0.5 * x1)).reshape(-1, 1)  # φ₁ = x₁ exp(−0.5 x₁)
 
 
+@njit(cache=True)
 def _phi2(xbar: np.ndarray, t: float) -> np.ndarray:
-    return (xbar[:, 0] * xbar[:, 1] ** 2)[:, None]  # φ₂ = x₁ x₂²
+    return (xbar[:, 0] * xbar[:, 1] ** 2).reshape(-1, 1)  # φ₂ = x₁ x₂²
 
 
+@njit(cache=True)
 def _psi11(xbar: np.ndarray, r: np.ndarray, t: float) -> np.ndarray:
     return np.sqrt(xbar[:, 0] ** 2 + 0.1)  # ψ̂₁₁ = √(x₁² + 0.1)
 
 
+@njit(cache=True)
 def _psi_r(xbar: np.ndarray, r: np.ndarray, t: float) -> np.ndarray:
     return np.sqrt(r**2 + 0.1)  # ψ̂₁₂ = ψ̂₂₂ = √(r² + 0.1)
 
 
-@dataclass(frozen=True)
-class _UpsilonBar:
-    """Ῡ(x₁) = c x₁⁴ of the dynamic signal (a picklable callable)."""
+@functools.cache
+def upsilon_bar(coefficient: float):
+    """Ῡ(x₁) = c x₁⁴ of the dynamic signal, a numba function (one per coefficient)."""
+    c = float(coefficient)
 
-    coefficient: float
+    @njit
+    def upsilon(x1: np.ndarray) -> np.ndarray:
+        return c * x1**4
 
-    def __call__(self, x1: np.ndarray) -> np.ndarray:
-        return self.coefficient * x1**4
+    return upsilon
 
 
 @dataclass(frozen=True)
@@ -224,15 +254,17 @@ def example2_chain(cfg: Example2Config) -> pptc.StrictFeedbackChain:
         psi_state=(_psi11, pptc.zero_bound),  # ψ̂₂₁ = 0
         psi_dynamic=(_psi_r, _psi_r),
         dynamic_signal=pptc.DynamicSignal(
-            c_bar=cfg.dynamic_c_bar, upsilon_bar=_UpsilonBar(cfg.dynamic_upsilon), d=cfg.dynamic_d, r0=cfg.r0
+            c_bar=cfg.dynamic_c_bar, upsilon_bar=upsilon_bar(cfg.dynamic_upsilon), d=cfg.dynamic_d, r0=cfg.r0
         ),
     )
 
 
+@njit(cache=True)
 def _yd(t: float) -> np.ndarray:
     return np.array([0.5 * (math.sin(t) + math.sin(0.5 * t))])  # y_d = 0.5(sin t + sin 0.5t)
 
 
+@njit(cache=True)
 def _dyd(t: float) -> np.ndarray:
     return np.array([0.5 * (math.cos(t) + 0.5 * math.cos(0.5 * t))])
 

@@ -297,33 +297,37 @@ def _chain(n: int, dynamic: bool) -> pptc.StrictFeedbackChain:
 
 @pytest.mark.parametrize("n", [1, 2, 3])
 @pytest.mark.parametrize(("dynamic", "scale"), [(True, 1.0), (False, 2.5)])
-def test_float_lanes_equal_array_lanes_bit_for_bit(n, dynamic, scale):
-    """PPTCController evaluates m = 1 on floats and m > 1 on arrays: one law, identical numbers."""
+def test_m_chains_together_equal_each_alone_and_the_interpreted_kernel(n, dynamic, scale, monkeypatch):
+    """The compiled law evaluates m chains in one call: each chain's numbers are those of a one-chain
+    controller, bit for bit, and those of the same kernel run by the Python interpreter (law.py_func),
+    which would catch a miscompilation (e.g. fast-math reassociation)."""
     design = pptc.PPTCDesign.paper(T=0.5, rho_0=0.5, rho_T=0.02, state_scale=scale)
     ref3 = pptc.FunctionReference(lambda t: 0.1 * np.sin(t) * np.ones(3), lambda t: 0.1 * np.cos(t) * np.ones(3))
     ref1 = pptc.FunctionReference(lambda t: 0.1 * np.sin(t) * np.ones(1), lambda t: 0.1 * np.cos(t) * np.ones(1))
     three = pptc.PPTCController(_chain(n, dynamic), design, ref3, n_chains=3)
     one = pptc.PPTCController(_chain(n, dynamic), design, ref1)
-    arrays = pptc.PPTCController(_chain(n, dynamic), design, ref1)
-    arrays._array_lanes = True
     rng = np.random.default_rng(10 * n + dynamic)
     for t in (0.0, 0.3, 0.5, 2.0):
         x = rng.normal(scale=0.1, size=(3, n))
         x[:, 0] = 0.1 * math.sin(t) + 0.9 * design.funnel.value(t) * rng.uniform(-1, 1, 3)
         st3 = np.abs(rng.normal(size=three.layout.size))
         sig3 = three.evaluate(t, st3, x)
+        with monkeypatch.context() as mp:
+            mp.setattr(pptc.controller, "law", pptc.controller.law.py_func)
+            sig3_py = three.evaluate(t, st3, x)
+        for name in ("u", "derivative", "decay", "z", "omega", "alpha", "varphi", "lam", "e"):
+            np.testing.assert_allclose(getattr(sig3, name), getattr(sig3_py, name), rtol=1e-14, atol=1e-300)
         blocks = three.layout.unpack(st3)
         for k in range(3):
             st1 = one.layout.pack(**{name: b[k:k + 1] for name, b in zip(one.layout.names, blocks, strict=True)})
-            for ctrl in (one, arrays):
-                sig1 = ctrl.evaluate(t, st1, x[k:k + 1])
-                assert sig1.u[0] == sig3.u[k]
-                for name in ("z", "omega", "alpha", "varphi"):
-                    np.testing.assert_array_equal(getattr(sig1, name)[0], getattr(sig3, name)[k])
-                d1, d3 = one.layout.unpack(sig1.derivative), three.layout.unpack(sig3.derivative)
-                a1, a3 = one.layout.unpack(sig1.decay), three.layout.unpack(sig3.decay)
-                for b1, b3 in zip(d1 + a1, d3 + a3, strict=True):
-                    np.testing.assert_array_equal(b1[0], b3[k])
+            sig1 = one.evaluate(t, st1, x[k:k + 1])
+            assert sig1.u[0] == sig3.u[k]
+            for name in ("z", "omega", "alpha", "varphi"):
+                np.testing.assert_array_equal(getattr(sig1, name)[0], getattr(sig3, name)[k])
+            d1, d3 = one.layout.unpack(sig1.derivative), three.layout.unpack(sig3.derivative)
+            a1, a3 = one.layout.unpack(sig1.decay), three.layout.unpack(sig3.decay)
+            for b1, b3 in zip(d1 + a1, d3 + a3, strict=True):
+                np.testing.assert_array_equal(b1[0], b3[k])
 
 
 @pytest.mark.parametrize("solver", [pptc.Adaptive(method="RK45", rtol=1e-6, atol=1e-8),
@@ -343,7 +347,7 @@ def test_prefetching_the_stage_times_changes_no_number(solver):
             return inner(t)
 
         ctrl._time_signals = counted
-        runs.append(pptc.simulate(Example2Plant(), ctrl, np.array(CFG.x0), t_eval, solver=solver))
+        runs.append(pptc.simulate(Example2Plant(), ctrl, np.array(CFG.x0), t_eval, solver=solver, engine="python"))
         hits.append(counter[1] / sum(counter))
     a, b = runs
     assert a.success and b.success and a.n_rhs == b.n_rhs

@@ -1,0 +1,430 @@
+r"""The compiled closed loop: plant, known functions, time functions and the law in machine code.
+
+:func:`pptc.simulate` with ``engine="compiled"`` (or ``"auto"``, when every part can be compiled)
+evaluates the closed-loop right-hand side with one call into numba-compiled code, and with the
+RK45 solver it also takes the steps in compiled code (:data:`RK45` tableau and step control as
+``scipy.integrate.RK45``). Nothing is written twice: the law is :func:`pptc._law.law` (what
+:meth:`pptc.PPTCController.evaluate` runs), the time functions are :func:`pptc.functions.time_signal`
+(what their ``value``/``derivative`` run), and the plant and chain functions are the user's own
+numba functions, which the Python path calls too. Only the wiring is specific to this path.
+
+What can be compiled
+--------------------
+* the controller: :class:`pptc.PPTCController` whose design's time functions all have a ``spec``
+  (every built-in one; a :class:`~pptc.functions.VanishingLeakage` with a built-in ε);
+* the chain: every callable (regressors, ψ̂ bounds, Ῡ) a numba ``@njit`` function with the
+  signatures of :mod:`pptc.chain` (``pptc.zero_bound`` is one);
+* the reference: :class:`~pptc.reference.ConstantReference`, or a
+  :class:`~pptc.reference.FunctionReference` of two ``@njit`` functions t → (m,) arrays;
+* the plant: ``derivative_kernel(t, x, u)`` and ``chain_state_kernel(t, x)`` attributes, ``@njit``
+  functions returning what ``derivative`` and ``chain_state`` return (the plant's methods should
+  simply call them; :meth:`pptc.simulate.ClosedLoop.initial_state` checks that both paths agree).
+
+:func:`compile_reason` says, in one line, why a loop cannot be compiled (or returns None).
+
+Why templates
+-------------
+The wiring calls the user's functions, so it has to be compiled for each set of them. numba cannot
+cache closures, and compiling the wiring takes seconds, longer than a whole Example 2 run. So each
+piece of wiring is a plain Python *template* whose free names (``PLANT_DERIVATIVE``, ``KNOWN``, ...)
+are bound by :func:`_instantiate` to the compiled parts, under a name that carries a hash of what
+was bound (each bound function's module, name, closure constants and its source file's size and
+time stamp). numba then caches every instantiation on disk like any module-level function; a new
+process loads it in milliseconds. A function whose identity cannot be hashed this way (a closure
+over something other than numbers) is compiled without a disk cache.
+"""
+
+# ruff: noqa: F821
+from __future__ import annotations
+
+import hashlib
+import inspect
+import math
+import os
+import types
+
+import numpy as np
+from numba import njit
+from numba.extending import is_jitted
+from scipy import integrate
+
+from pptc._law import law
+from pptc.controller import PPTCController
+from pptc.functions import time_signal
+from pptc.reference import ConstantReference, FunctionReference
+
+__all__ = ["CHUNK_STEPS", "CompiledLoop", "RK45Dense", "compile_reason"]
+
+# Accepted steps per call of the compiled RK45 stepper: control returns to Python between chunks for
+# progress reports and Ctrl-C (a chunk takes a few milliseconds).
+CHUNK_STEPS = 2000
+
+# Return codes of the compiled stepper.
+RUNNING, FINISHED, BREACHED, NONFINITE_RHS, NONFINITE_STATE, STEP_TOO_SMALL = range(6)
+
+
+# ------------------------------------------------------------------ what can be compiled
+def _controller_reason(ctrl) -> str | None:
+    if not isinstance(ctrl, PPTCController):
+        return f"the controller is a {type(ctrl).__name__}, only PPTCController has a compiled law"
+    d = ctrl.design
+    for name in ("funnel", "rate", "leakage", "epsilon"):
+        if getattr(getattr(d, name), "spec", None) is None:
+            return f"design.{name} ({type(getattr(d, name)).__name__}) has no compiled kernel (spec)"
+    chain = ctrl.chain
+    for name in ("regressors", "psi_state", "psi_dynamic"):
+        for i, f in enumerate(getattr(chain, name)):
+            if not is_jitted(f):
+                return f"chain.{name}[{i}] ({f!r}) is not a numba @njit function"
+    ds = chain.dynamic_signal
+    if ds is not None and not is_jitted(ds.upsilon_bar):
+        return f"chain.dynamic_signal.upsilon_bar ({ds.upsilon_bar!r}) is not a numba @njit function"
+    ref = ctrl.reference
+    if isinstance(ref, FunctionReference):
+        for name in ("y_d", "dy_d"):
+            if not is_jitted(getattr(ref, name)):
+                return f"reference.{name} is not a numba @njit function"
+    elif not isinstance(ref, ConstantReference):
+        return f"the reference is a {type(ref).__name__}; only ConstantReference and FunctionReference compile"
+    return None
+
+
+def compile_reason(plant, controller) -> str | None:
+    """Why this closed loop cannot be compiled, in one line; None when it can."""
+    for name in ("derivative_kernel", "chain_state_kernel"):
+        f = getattr(plant, name, None)
+        if f is None or not is_jitted(f):
+            return f"the plant has no numba @njit {name}"
+    return _controller_reason(controller)
+
+
+# ------------------------------------------------------------------ instantiating templates
+_INSTANCES: dict = {}
+
+
+def _identity(value) -> str | None:
+    """A string that changes whenever ``value`` (a bound name of a template) could compile differently."""
+    if isinstance(value, bool | int | float | str) or value is None:
+        return repr(value)
+    if isinstance(value, tuple) and all(isinstance(v, int | float) for v in value):
+        return repr(value)
+    key = getattr(value, "_pptc_key", None)
+    if key is not None:
+        return key
+    if is_jitted(value):
+        fn = value.py_func
+        cells = []
+        for cell in fn.__closure__ or ():
+            ident = _identity(cell.cell_contents)
+            if ident is None:
+                return None
+            cells.append(ident)
+        try:
+            path = inspect.getsourcefile(fn)
+            st = os.stat(path)
+        except (TypeError, OSError):
+            return None
+        return f"{fn.__module__}.{fn.__qualname__}@{path}:{st.st_size}:{st.st_mtime_ns}({','.join(cells)})"
+    return None
+
+
+def _instantiate(template, **bound):
+    """``template`` compiled with its free names bound to ``bound``, disk-cached under a hashed name."""
+    idents = {name: _identity(v) for name, v in bound.items()}
+    cacheable = all(v is not None for v in idents.values())
+    if cacheable:
+        digest = hashlib.sha1(repr(sorted(idents.items())).encode()).hexdigest()[:16]
+        memo_key = (template.__qualname__, digest)
+    else:
+        digest = f"x{id(bound)}"
+        memo_key = (template.__qualname__, tuple((k, id(v)) for k, v in sorted(bound.items())))
+    inst = _INSTANCES.get(memo_key)
+    if inst is None:
+        glob = dict(template.__globals__)
+        glob.update(bound)
+        fn = types.FunctionType(template.__code__, glob, template.__name__, template.__defaults__)
+        fn.__qualname__ = f"{template.__qualname__}_{digest}"
+        fn.__module__ = template.__module__
+        inst = njit(cache=cacheable)(fn)
+        if cacheable:
+            inst._pptc_key = f"{template.__module__}.{fn.__qualname__}"
+        _INSTANCES[memo_key] = inst
+    return inst
+
+
+# ------------------------------------------------------------------ templates (free names are bound above)
+# The upper-case names in the templates (F821 for ruff) are bound per instantiation.
+
+
+@njit(cache=True)
+def _no_known(x, r, t, phi_sq, psi):
+    return None
+
+
+@njit(cache=True)
+def _zero_upsilon(x1):
+    return np.zeros(x1.shape[0])
+
+
+def _known_step_t(x, r, t, phi_sq, psi):
+    """Fill column STEP of φ_iᵀφ_i and ψ̂_i1 + ψ̂_i2 after the columns before it (PREV)."""
+    PREV(x, r, t, phi_sq, psi)
+    xbar = x[:, : STEP + 1]
+    ph = PHI(xbar, t)
+    a = PSI_STATE(xbar, r, t)
+    b = PSI_DYNAMIC(xbar, r, t)
+    for k in range(x.shape[0]):
+        acc = 0.0
+        for j in range(ph.shape[1]):
+            acc += ph[k, j] * ph[k, j]
+        phi_sq[k, STEP] = acc  # φ_iᵀφ_i
+        psi[k, STEP] = a[k] + b[k]  # ψ̂_i1 + ψ̂_i2
+
+
+def _function_reference_t(t):
+    return Y_D(t), DY_D(t)
+
+
+def _constant_reference_t(t):
+    vals = np.array(VALUES)
+    return vals, np.zeros(vals.size)
+
+
+def _controller_t(t, state, x, kinds, P, gains, scal):
+    """The law at (t, state, x): (u, derivative, e, z, omega, alpha, ρ, σ₁, σ₂, ε)."""
+    rho_p, drho_p = time_signal(kinds[0], P[0], t)
+    sigma1, _ = time_signal(kinds[1], P[1], t)
+    sigma2, _ = time_signal(kinds[2], P[2], t)
+    eps, _ = time_signal(kinds[3], P[3], t)
+    y_d, dy_d = REF(t)
+    r = state[O_R : O_R + M].copy() if N_R else np.zeros(M)
+    phi_sq = np.empty((M, N))
+    psi = np.empty((M, N))
+    KNOWN(x, r, t, phi_sq, psi)
+    ups = UPSILON(np.ascontiguousarray(x[:, 0]))
+    u, deriv, _, e, z, omega, alpha, _, _ = law(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq,
+                                                psi, ups, gains, scal[0], N_R, scal[1], scal[2], False)
+    return u, deriv, e, z, omega, alpha, rho_p, sigma1, sigma2, eps
+
+
+def _loop_t(t, y, kinds, P, gains, scal):
+    """The closed-loop right-hand side [ẋ_plant, ẋ_controller, u²]."""
+    xp = y[:N_PLANT]
+    x = np.ascontiguousarray(CHAIN_STATE(t, xp))
+    out_c = CONTROLLER(t, y[N_PLANT : N_PLANT + N_CTRL], x, kinds, P, gains, scal)
+    u, dc = out_c[0], out_c[1]
+    dp = PLANT_DERIVATIVE(t, xp, u)
+    out = np.empty(N_PLANT + N_CTRL + M)
+    out[:N_PLANT] = dp
+    out[N_PLANT : N_PLANT + N_CTRL] = dc
+    out[N_PLANT + N_CTRL :] = u * u  # ∫u² as a loop state
+    return out
+
+
+def _signals_t(ts, Y, kinds, P, gains, scal):
+    """The outputs of :func:`pptc.simulate` at the samples (ts[k], Y[k]), as the controller's evaluate gives them."""
+    n_t = ts.size
+    chain = np.empty((n_t, M, N))
+    u = np.empty((n_t, M))
+    e = np.empty((n_t, M))
+    z = np.empty((n_t, M, N))
+    omega = np.empty((n_t, M, N - 1))
+    alpha = np.empty((n_t, M, N - 1))
+    tsig = np.empty((n_t, 4))  # ρ, σ₁, σ₂, ε
+    for k in range(n_t):
+        t = ts[k]
+        x = np.ascontiguousarray(CHAIN_STATE(t, Y[k, :N_PLANT]))
+        out = CONTROLLER(t, Y[k, N_PLANT : N_PLANT + N_CTRL].copy(), x, kinds, P, gains, scal)
+        chain[k] = x
+        u[k] = out[0]
+        e[k] = out[2]
+        z[k] = out[3]
+        omega[k] = out[4]
+        alpha[k] = out[5]
+        tsig[k, 0], tsig[k, 1], tsig[k, 2], tsig[k, 3] = out[6], out[7], out[8], out[9]
+    return chain, u, e, z, omega, alpha, tsig
+
+
+def _max_ratio_t(t, y, kinds, P):
+    """max over chains of |z₁| = |x₁ − y_d|/ρ at (t, y)."""
+    x = CHAIN_STATE(t, y[:N_PLANT])
+    y_d, _ = REF(t)
+    rho, _ = time_signal(kinds[0], P[0], t)
+    worst = 0.0
+    for k in range(x.shape[0]):
+        worst = max(worst, abs(x[k, 0] - y_d[k]) / rho)
+    return worst
+
+
+# Dormand–Prince 5(4), the tableau of scipy.integrate.RK45 (nodes C, stages A, weights B, error E, dense P).
+_C = np.array(integrate.RK45.C)
+_A = np.array(integrate.RK45.A)
+_B = np.array(integrate.RK45.B)
+_E = np.array(integrate.RK45.E)
+_P = np.array(integrate.RK45.P)
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp.rk
+_ERROR_EXPONENT = -1.0 / (integrate.RK45.error_estimator_order + 1)
+
+
+def _rk45_t(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_out, max_steps, kinds, P, gains, scal):
+    """Up to ``max_steps`` accepted RK45 steps of RHS from (t, y, f = RHS(t, y)), step control as scipy's RK45.
+
+    After each accepted step: a non-finite state stops (NONFINITE_STATE), |z₁| ≥ 1 stops (BREACHED),
+    else the output times t_eval[i_next:] passed are filled into Y_out (the step end itself, or the
+    quartic dense output). A non-finite right-hand side stops at once (NONFINITE_RHS, with it).
+    Returns (code, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, dy_bad); after NONFINITE_RHS, t is the
+    stage time and (t_old, y_old) the last accepted state.
+    """
+    n = y.size
+    n_stages = _B.size
+    K = np.empty((n_stages + 1, n))
+    Q = np.zeros((n, _P.shape[1]))
+    y_old = y.copy()
+    t_old = t
+    n_rhs = 0
+    for _ in range(max_steps):
+        if t >= t_bound:
+            return FINISHED, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs > max_step:
+            h_abs = max_step
+        elif h_abs < min_step:
+            h_abs = min_step
+        rejected = False
+        while True:
+            if h_abs < min_step:
+                return STEP_TOO_SMALL, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
+            t_new = t + h_abs
+            if t_new - t_bound > 0:
+                t_new = t_bound
+            h = t_new - t
+            h_abs = abs(h)
+            K[0] = f
+            for s in range(1, n_stages):
+                dy = np.zeros(n)
+                for q in range(s):
+                    dy += K[q] * _A[s, q]
+                k_s = RHS(t + _C[s] * h, y + dy * h, kinds, P, gains, scal)
+                n_rhs += 1
+                if not math.isfinite(k_s.sum()) and not np.all(np.isfinite(k_s)):
+                    return NONFINITE_RHS, t + _C[s] * h, y, f, h_abs, i_next, n_rhs, t, y, Q, k_s
+                K[s] = k_s
+            acc = np.zeros(n)
+            for q in range(n_stages):
+                acc += K[q] * _B[q]
+            y_new = y + h * acc
+            f_new = RHS(t + h, y_new, kinds, P, gains, scal)
+            n_rhs += 1
+            if not math.isfinite(f_new.sum()) and not np.all(np.isfinite(f_new)):
+                return NONFINITE_RHS, t + h, y, f, h_abs, i_next, n_rhs, t, y, Q, f_new
+            K[n_stages] = f_new
+            err = np.zeros(n)
+            for q in range(n_stages + 1):
+                err += K[q] * _E[q]
+            err *= h
+            scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+            error_norm = math.sqrt(np.sum((err / scale) ** 2)) / math.sqrt(n)
+            if error_norm < 1.0:
+                if error_norm == 0.0:
+                    factor = _MAX_FACTOR
+                else:
+                    factor = min(_MAX_FACTOR, _SAFETY * error_norm**_ERROR_EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                break
+            h_abs *= max(_MIN_FACTOR, _SAFETY * error_norm**_ERROR_EXPONENT)
+            rejected = True
+        t_old, y_old = t, y
+        t, y, f = t_new, y_new, f_new
+        Q = K.T @ _P  # dense output y(t_old + x h) = y_old + h Q [x, x², x³, x⁴]
+        if not np.all(np.isfinite(y)):
+            return NONFINITE_STATE, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
+        if RATIO(t, y, kinds, P) >= 1.0:
+            return BREACHED, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
+        while i_next < t_eval.size and t_eval[i_next] <= t:
+            if t_eval[i_next] == t:
+                Y_out[i_next] = y
+            else:
+                x = (t_eval[i_next] - t_old) / h
+                p = x
+                yk = y_old.copy()
+                acc = np.zeros(n)
+                for j in range(Q.shape[1]):
+                    acc += Q[:, j] * p
+                    p = p * x
+                Y_out[i_next] = yk + h * acc
+            i_next += 1
+    return (FINISHED if t >= t_bound else RUNNING), t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
+
+
+class RK45Dense:
+    """The dense output of one compiled RK45 step (the same quartic as scipy's ``RkDenseOutput``)."""
+
+    def __init__(self, t_old: float, t: float, y_old: np.ndarray, Q: np.ndarray):
+        self.t_old, self.h, self.y_old, self.Q = t_old, t - t_old, y_old, Q
+
+    def __call__(self, t: float) -> np.ndarray:
+        x = (t - self.t_old) / self.h
+        return self.y_old + self.h * (self.Q @ np.cumprod(np.full(self.Q.shape[1], x)))
+
+
+class CompiledLoop:
+    """The compiled closed loop [x_plant, x_controller, ∫u²] (see the module docstring).
+
+    ``loop(t, y)`` is the right-hand side; :meth:`rk45_chunk` takes compiled RK45 steps.
+
+    Parameters
+    ----------
+    plant, controller
+        As for :func:`pptc.simulate`; :func:`compile_reason` must return None for them.
+    """
+
+    def __init__(self, plant, controller):
+        reason = compile_reason(plant, controller)
+        if reason is not None:
+            raise TypeError(f"this closed loop cannot be compiled: {reason}")
+        chain, ref, d = controller.chain, controller.reference, controller.design
+        ds = chain.dynamic_signal
+        if isinstance(ref, ConstantReference):
+            ref_k = _instantiate(_constant_reference_t, VALUES=tuple(float(v) for v in ref.values))
+        else:
+            ref_k = _instantiate(_function_reference_t, Y_D=ref.y_d, DY_D=ref.dy_d)
+        known = _no_known
+        for i in range(chain.order):
+            known = _instantiate(_known_step_t, PREV=known, STEP=i, PHI=chain.regressors[i],
+                                 PSI_STATE=chain.psi_state[i], PSI_DYNAMIC=chain.psi_dynamic[i])
+        m, n, n_r = controller.m, controller.n, controller._n_r
+        ctrl_k = _instantiate(_controller_t, KNOWN=known, UPSILON=ds.upsilon_bar if ds is not None else _zero_upsilon,
+                              REF=ref_k, M=m, N=n, N_R=n_r, O_R=controller._r_slice.start)
+        sizes = dict(N_PLANT=int(plant.state_size), N_CTRL=controller.layout.size, M=m)
+        self.rhs_kernel = _instantiate(_loop_t, PLANT_DERIVATIVE=plant.derivative_kernel,
+                                       CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k, **sizes)
+        ratio_k = _instantiate(_max_ratio_t, CHAIN_STATE=plant.chain_state_kernel, REF=ref_k,
+                               N_PLANT=sizes["N_PLANT"])
+        self.rk45_kernel = _instantiate(_rk45_t, RHS=self.rhs_kernel, RATIO=ratio_k)
+        self.signals_kernel = _instantiate(_signals_t, CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k,
+                                           N=n, **sizes)
+        specs = [getattr(d, name).spec for name in ("funnel", "rate", "leakage", "epsilon")]
+        self.args = (
+            np.array([k for k, _ in specs], dtype=np.int64),
+            np.stack([p for _, p in specs]),
+            controller._gains.copy(),
+            np.array([controller.scale, controller._c_bar, controller._d]),
+        )
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        return self.rhs_kernel(float(t), y, *self.args)
+
+    def signals(self, t: np.ndarray, Y: np.ndarray) -> dict:
+        """The outputs at samples (t[k], Y[k]): chain_state, u, e, z, omega, alpha, rho, sigma1, sigma2, epsilon."""
+        chain, u, e, z, omega, alpha, tsig = self.signals_kernel(np.ascontiguousarray(t, dtype=float),
+                                                                 np.ascontiguousarray(Y, dtype=float), *self.args)
+        return dict(chain_state=chain, u=u, e=e, z=z, omega=omega, alpha=alpha, rho=tsig[:, 0], sigma1=tsig[:, 1],
+                    sigma2=tsig[:, 2], epsilon=tsig[:, 3])
+
+    def rk45_chunk(self, t, y, f, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_out,
+                   max_steps=CHUNK_STEPS):
+        """Compiled RK45 steps (see ``_rk45_t``); returns (code, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, dy)."""
+        return self.rk45_kernel(float(t), y, f, float(h_abs), float(t_bound), float(rtol), float(atol),
+                                float(max_step), t_eval, int(i_next), Y_out, int(max_steps), *self.args)
