@@ -1,9 +1,10 @@
 r"""The proposed law of Section 3.2 as one compiled kernel (numba), for m chains of order n.
 
-This is the only implementation of the law: :meth:`pptc.PPTCController.evaluate` calls it from
-Python, and the compiled closed loop (:mod:`pptc.compiled`) calls it from machine code. Loops over
-chains and steps run in compiled code, so the cost no longer depends on numpy's per-call overhead
-(which dominated for m = 1) and scales linearly in m.
+:func:`law_into` is the only implementation of the law (:func:`law` allocates the outputs and calls
+it): :meth:`pptc.PPTCController.evaluate` calls it from Python, and the compiled closed loop
+(:mod:`pptc.compiled`) calls it from machine code. Loops over chains and steps run in compiled code,
+so the cost no longer depends on numpy's per-call overhead (which dominated for m = 1) and scales
+linearly in m.
 
 Inputs (plant units unless noted): the time signals ρ, ρ̇, σ₁, σ₂, ε at t; the chain states x (m, n);
 y_d, ẏ_d (m,); the controller state (flat, in :class:`pptc.StateLayout` order alpha_c (m, n−1),
@@ -27,21 +28,25 @@ G_LOWER, VARSIGMA_Z, VARSIGMA_OMEGA, IOTA_THETA, IOTA_GAMMA = range(5)
 @njit(cache=True)
 def law(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, psi, upsilon, gains, s, n_r, c_bar, d,
         initialise):
-    """Evaluate the law; returns (u, derivative, decay, e, z, omega, alpha, varphi, lam)."""
+    """Evaluate the law; returns (u, derivative, decay, e, z, omega, alpha, varphi, lam) in new arrays."""
+    m, n = x.shape
+    size = state.size
+    u, deriv, decay, e = np.empty(m), np.empty(size), np.empty(size), np.empty(m)
+    z, varphi, lam = np.empty((m, n)), np.empty((m, n)), np.empty(m)
+    omega, alpha = np.empty((m, n - 1)), np.empty((m, n - 1))
+    law_into(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, psi, upsilon, gains, s, n_r, c_bar, d,
+             initialise, u, deriv, decay, e, z, omega, alpha, varphi, lam)
+    return u, deriv, decay, e, z, omega, alpha, varphi, lam
+
+
+@njit(cache=True, inline="always")
+def law_into(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, psi, upsilon, gains, s, n_r, c_bar, d,
+             initialise, u, deriv, decay, e, z, omega, alpha, varphi, lam):
+    """The law, written into the given output arrays (the compiled loop reuses them across evaluations)."""
     m, n = x.shape
     o_th = m * (n - 1)  # offsets of the state blocks
     o_ga = o_th + m * n
     o_r = o_ga + m * (n - 1)
-    size = o_r + m * n_r
-    u = np.empty(m)
-    deriv = np.empty(size)
-    decay = np.empty(size)
-    e = np.empty(m)
-    z = np.empty((m, n))
-    omega = np.empty((m, n - 1))
-    alpha = np.empty((m, n - 1))
-    varphi = np.empty((m, n))
-    lam = np.empty(m)
     eps2 = eps * eps
     rho, drho = s * rho_p, s * drho_p  # funnel of the scaled chain
     for k in range(m):
@@ -111,4 +116,3 @@ def law(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, psi, up
             # Lemma 1: ṙ = -c̄ r + Ῡ(x1) + d
             deriv[o_r + k] = -c_bar * state[o_r + k] + upsilon[k] + d
             decay[o_r + k] = c_bar
-    return u, deriv, decay, e, z, omega, alpha, varphi, lam

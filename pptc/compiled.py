@@ -48,7 +48,7 @@ from numba import njit
 from numba.extending import is_jitted
 from scipy import integrate
 
-from pptc._law import law
+from pptc._law import law_into
 from pptc.controller import PPTCController
 from pptc.functions import time_signal
 from pptc.reference import ConstantReference, FunctionReference
@@ -128,7 +128,7 @@ def _identity(value) -> str | None:
     return None
 
 
-def _instantiate(template, **bound):
+def _instantiate(template, inline: bool = False, **bound):
     """``template`` compiled with its free names bound to ``bound``, disk-cached under a hashed name."""
     idents = {name: _identity(v) for name, v in bound.items()}
     cacheable = all(v is not None for v in idents.values())
@@ -145,7 +145,7 @@ def _instantiate(template, **bound):
         fn = types.FunctionType(template.__code__, glob, template.__name__, template.__defaults__)
         fn.__qualname__ = f"{template.__qualname__}_{digest}"
         fn.__module__ = template.__module__
-        inst = njit(cache=cacheable)(fn)
+        inst = njit(cache=cacheable, inline="always" if inline else "never")(fn)
         if cacheable:
             inst._pptc_key = f"{template.__module__}.{fn.__qualname__}"
         _INSTANCES[memo_key] = inst
@@ -190,34 +190,50 @@ def _constant_reference_t(t):
     return vals, np.zeros(vals.size)
 
 
-def _controller_t(t, state, x, kinds, P, gains, scal):
-    """The law at (t, state, x): (u, derivative, e, z, omega, alpha, ρ, σ₁, σ₂, ε)."""
+def _workspace_t():
+    """Arrays the law writes into: u, derivative, decay, e, z, omega, alpha, varphi, λ, φᵀφ, ψ, r."""
+    return (np.empty(M), np.empty(N_CTRL), np.empty(N_CTRL), np.empty(M), np.empty((M, N)), np.empty((M, N - 1)),
+            np.empty((M, N - 1)), np.empty((M, N)), np.empty(M), np.empty((M, N)), np.empty((M, N)), np.zeros(M))
+
+
+def _controller_t(t, state, x, kinds, P, gains, scal, ws):
+    """The law at (t, state, x), written into the workspace ``ws``; returns (ρ, σ₁, σ₂, ε)."""
     rho_p, drho_p = time_signal(kinds[0], P[0], t)
     sigma1, _ = time_signal(kinds[1], P[1], t)
     sigma2, _ = time_signal(kinds[2], P[2], t)
     eps, _ = time_signal(kinds[3], P[3], t)
     y_d, dy_d = REF(t)
-    r = state[O_R : O_R + M].copy() if N_R else np.zeros(M)
-    phi_sq = np.empty((M, N))
-    psi = np.empty((M, N))
+    r = ws[11]
+    if N_R:
+        for k in range(M):
+            r[k] = state[O_R + k]
+    phi_sq, psi = ws[9], ws[10]
     KNOWN(x, r, t, phi_sq, psi)
     ups = UPSILON(np.ascontiguousarray(x[:, 0]))
-    u, deriv, _, e, z, omega, alpha, _, _ = law(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq,
-                                                psi, ups, gains, scal[0], N_R, scal[1], scal[2], False)
-    return u, deriv, e, z, omega, alpha, rho_p, sigma1, sigma2, eps
+    law_into(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, psi, ups, gains, scal[0], N_R, scal[1],
+             scal[2], False, ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], ws[8])
+    return rho_p, sigma1, sigma2, eps
 
 
-def _loop_t(t, y, kinds, P, gains, scal):
-    """The closed-loop right-hand side [ẋ_plant, ẋ_controller, u²]."""
+def _loop_t(t, y, kinds, P, gains, scal, ws, out):
+    """The closed-loop right-hand side [ẋ_plant, ẋ_controller, u²], written into ``out``."""
     xp = y[:N_PLANT]
     x = np.ascontiguousarray(CHAIN_STATE(t, xp))
-    out_c = CONTROLLER(t, y[N_PLANT : N_PLANT + N_CTRL], x, kinds, P, gains, scal)
-    u, dc = out_c[0], out_c[1]
+    CONTROLLER(t, y[N_PLANT : N_PLANT + N_CTRL], x, kinds, P, gains, scal, ws)
+    u, dc = ws[0], ws[1]
     dp = PLANT_DERIVATIVE(t, xp, u)
-    out = np.empty(N_PLANT + N_CTRL + M)
-    out[:N_PLANT] = dp
-    out[N_PLANT : N_PLANT + N_CTRL] = dc
-    out[N_PLANT + N_CTRL :] = u * u  # ∫u² as a loop state
+    for i in range(N_PLANT):
+        out[i] = dp[i]
+    for i in range(N_CTRL):
+        out[N_PLANT + i] = dc[i]
+    for k in range(M):
+        out[N_PLANT + N_CTRL + k] = u[k] * u[k]  # ∫u² as a loop state
+
+
+def _rhs_t(t, y, kinds, P, gains, scal):
+    """The right-hand side as a new array (the entry point for Python-stepped solvers)."""
+    out = np.empty(y.size)
+    LOOP(t, y, kinds, P, gains, scal, WORKSPACE(), out)
     return out
 
 
@@ -231,17 +247,18 @@ def _signals_t(ts, Y, kinds, P, gains, scal):
     omega = np.empty((n_t, M, N - 1))
     alpha = np.empty((n_t, M, N - 1))
     tsig = np.empty((n_t, 4))  # ρ, σ₁, σ₂, ε
+    ws = WORKSPACE()
     for k in range(n_t):
         t = ts[k]
         x = np.ascontiguousarray(CHAIN_STATE(t, Y[k, :N_PLANT]))
-        out = CONTROLLER(t, Y[k, N_PLANT : N_PLANT + N_CTRL].copy(), x, kinds, P, gains, scal)
+        tsig[k, 0], tsig[k, 1], tsig[k, 2], tsig[k, 3] = CONTROLLER(t, Y[k, N_PLANT : N_PLANT + N_CTRL].copy(), x,
+                                                                    kinds, P, gains, scal, ws)
         chain[k] = x
-        u[k] = out[0]
-        e[k] = out[2]
-        z[k] = out[3]
-        omega[k] = out[4]
-        alpha[k] = out[5]
-        tsig[k, 0], tsig[k, 1], tsig[k, 2], tsig[k, 3] = out[6], out[7], out[8], out[9]
+        u[k] = ws[0]
+        e[k] = ws[3]
+        z[k] = ws[4]
+        omega[k] = ws[5]
+        alpha[k] = ws[6]
     return chain, u, e, z, omega, alpha, tsig
 
 
@@ -266,25 +283,32 @@ _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp.rk
 _ERROR_EXPONENT = -1.0 / (integrate.RK45.error_estimator_order + 1)
 
 
-def _rk45_t(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_out, max_steps, kinds, P, gains, scal):
-    """Up to ``max_steps`` accepted RK45 steps of RHS from (t, y, f = RHS(t, y)), step control as scipy's RK45.
+def _rk45_t(t, y0, f0, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_out, max_steps, kinds, P, gains,
+            scal):
+    """Up to ``max_steps`` accepted RK45 steps of LOOP from (t, y0, f0 = LOOP(t, y0)), step control as scipy's RK45.
 
     After each accepted step: a non-finite state stops (NONFINITE_STATE), |z₁| ≥ 1 stops (BREACHED),
     else the output times t_eval[i_next:] passed are filled into Y_out (the step end itself, or the
     quartic dense output). A non-finite right-hand side stops at once (NONFINITE_RHS, with it).
     Returns (code, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, dy_bad); after NONFINITE_RHS, t is the
-    stage time and (t_old, y_old) the last accepted state.
+    stage time and (t_old, y_old) the last accepted state. The sums run in the order of scipy's
+    (K[:s].T @ a) * h, so the steps match scipy's up to the rounding of its BLAS dot products.
     """
-    n = y.size
+    n = y0.size
     n_stages = _B.size
+    ws = WORKSPACE()
     K = np.empty((n_stages + 1, n))
     Q = np.zeros((n, _P.shape[1]))
-    y_old = y.copy()
+    y = y0.copy()
+    y_old = y0.copy()
+    y_new = np.empty(n)
+    y_stage = np.empty(n)
+    f = f0.copy()
     t_old = t
     n_rhs = 0
     for _ in range(max_steps):
         if t >= t_bound:
-            return FINISHED, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
+            return FINISHED, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, Q, f.copy()
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs > max_step:
             h_abs = max_step
@@ -293,37 +317,45 @@ def _rk45_t(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_out
         rejected = False
         while True:
             if h_abs < min_step:
-                return STEP_TOO_SMALL, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
+                return STEP_TOO_SMALL, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, Q, f.copy()
             t_new = t + h_abs
             if t_new - t_bound > 0:
                 t_new = t_bound
             h = t_new - t
             h_abs = abs(h)
             K[0] = f
-            for s in range(1, n_stages):
-                dy = np.zeros(n)
-                for q in range(s):
-                    dy += K[q] * _A[s, q]
-                k_s = RHS(t + _C[s] * h, y + dy * h, kinds, P, gains, scal)
+            for s in range(1, n_stages + 1):
+                if s < n_stages:  # stage s at t + c_s h
+                    t_s = t + _C[s] * h
+                    for j in range(n):
+                        acc = 0.0
+                        for q in range(s):
+                            acc += K[q, j] * _A[s, q]
+                        y_stage[j] = y[j] + acc * h
+                    LOOP(t_s, y_stage, kinds, P, gains, scal, ws, K[s])
+                else:  # the 5th-order solution and f there (FSAL)
+                    t_s = t + h
+                    for j in range(n):
+                        acc = 0.0
+                        for q in range(n_stages):
+                            acc += K[q, j] * _B[q]
+                        y_new[j] = y[j] + h * acc
+                    LOOP(t_s, y_new, kinds, P, gains, scal, ws, K[s])
                 n_rhs += 1
-                if not math.isfinite(k_s.sum()) and not np.all(np.isfinite(k_s)):
-                    return NONFINITE_RHS, t + _C[s] * h, y, f, h_abs, i_next, n_rhs, t, y, Q, k_s
-                K[s] = k_s
-            acc = np.zeros(n)
-            for q in range(n_stages):
-                acc += K[q] * _B[q]
-            y_new = y + h * acc
-            f_new = RHS(t + h, y_new, kinds, P, gains, scal)
-            n_rhs += 1
-            if not math.isfinite(f_new.sum()) and not np.all(np.isfinite(f_new)):
-                return NONFINITE_RHS, t + h, y, f, h_abs, i_next, n_rhs, t, y, Q, f_new
-            K[n_stages] = f_new
-            err = np.zeros(n)
-            for q in range(n_stages + 1):
-                err += K[q] * _E[q]
-            err *= h
-            scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
-            error_norm = math.sqrt(np.sum((err / scale) ** 2)) / math.sqrt(n)
+                total = 0.0
+                for j in range(n):
+                    total += K[s, j]
+                if not math.isfinite(total) and not np.all(np.isfinite(K[s])):
+                    return NONFINITE_RHS, t_s, y, f.copy(), h_abs, i_next, n_rhs, t, y.copy(), Q, K[s].copy()
+            sq = 0.0
+            for j in range(n):
+                acc = 0.0
+                for q in range(n_stages + 1):
+                    acc += K[q, j] * _E[q]
+                sc = atol + max(abs(y[j]), abs(y_new[j])) * rtol
+                v = acc * h / sc
+                sq += v * v
+            error_norm = math.sqrt(sq) / math.sqrt(n)
             if error_norm < 1.0:
                 if error_norm == 0.0:
                     factor = _MAX_FACTOR
@@ -335,27 +367,43 @@ def _rk45_t(t, y, f, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_out
                 break
             h_abs *= max(_MIN_FACTOR, _SAFETY * error_norm**_ERROR_EXPONENT)
             rejected = True
-        t_old, y_old = t, y
-        t, y, f = t_new, y_new, f_new
-        Q = K.T @ _P  # dense output y(t_old + x h) = y_old + h Q [x, x², x³, x⁴]
+        t_old = t
+        y_old, y, y_new = y, y_new, y_old  # rotate the buffers: y_old keeps the step's start
+        t = t_new
+        f[:] = K[n_stages]  # FSAL: the next step's first stage (K stays this step's, for the dense output)
         if not np.all(np.isfinite(y)):
-            return NONFINITE_STATE, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
+            return NONFINITE_STATE, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, _dense(K, Q), f.copy()
         if RATIO(t, y, kinds, P) >= 1.0:
-            return BREACHED, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
-        while i_next < t_eval.size and t_eval[i_next] <= t:
-            if t_eval[i_next] == t:
-                Y_out[i_next] = y
-            else:
-                x = (t_eval[i_next] - t_old) / h
-                p = x
-                yk = y_old.copy()
-                acc = np.zeros(n)
-                for j in range(Q.shape[1]):
-                    acc += Q[:, j] * p
-                    p = p * x
-                Y_out[i_next] = yk + h * acc
-            i_next += 1
-    return (FINISHED if t >= t_bound else RUNNING), t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, f
+            return BREACHED, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, _dense(K, Q), f.copy()
+        if i_next < t_eval.size and t_eval[i_next] <= t:
+            _dense(K, Q)
+            while i_next < t_eval.size and t_eval[i_next] <= t:
+                if t_eval[i_next] == t:
+                    Y_out[i_next] = y
+                else:
+                    x = (t_eval[i_next] - t_old) / h
+                    for j in range(n):
+                        acc = 0.0
+                        p = x
+                        for c in range(Q.shape[1]):
+                            acc += Q[j, c] * p
+                            p *= x
+                        Y_out[i_next, j] = y_old[j] + h * acc
+                i_next += 1
+    code = FINISHED if t >= t_bound else RUNNING
+    return code, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, Q, f.copy()
+
+
+@njit(cache=True)
+def _dense(K, Q):
+    """Q = Kᵀ P, the coefficients of the quartic dense output (written into Q, returned)."""
+    for j in range(Q.shape[0]):
+        for c in range(Q.shape[1]):
+            acc = 0.0
+            for q in range(K.shape[0]):
+                acc += K[q, j] * _P[q, c]
+            Q[j, c] = acc
+    return Q
 
 
 class RK45Dense:
@@ -392,19 +440,22 @@ class CompiledLoop:
             ref_k = _instantiate(_function_reference_t, Y_D=ref.y_d, DY_D=ref.dy_d)
         known = _no_known
         for i in range(chain.order):
-            known = _instantiate(_known_step_t, PREV=known, STEP=i, PHI=chain.regressors[i],
+            known = _instantiate(_known_step_t, inline=True, PREV=known, STEP=i, PHI=chain.regressors[i],
                                  PSI_STATE=chain.psi_state[i], PSI_DYNAMIC=chain.psi_dynamic[i])
         m, n, n_r = controller.m, controller.n, controller._n_r
-        ctrl_k = _instantiate(_controller_t, KNOWN=known, UPSILON=ds.upsilon_bar if ds is not None else _zero_upsilon,
-                              REF=ref_k, M=m, N=n, N_R=n_r, O_R=controller._r_slice.start)
+        upsilon = ds.upsilon_bar if ds is not None else _zero_upsilon
+        ctrl_k = _instantiate(_controller_t, inline=True, KNOWN=known, UPSILON=upsilon, REF=ref_k, M=m, N=n, N_R=n_r,
+                              O_R=controller._r_slice.start)
         sizes = dict(N_PLANT=int(plant.state_size), N_CTRL=controller.layout.size, M=m)
-        self.rhs_kernel = _instantiate(_loop_t, PLANT_DERIVATIVE=plant.derivative_kernel,
-                                       CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k, **sizes)
+        ws_k = _instantiate(_workspace_t, M=m, N=n, N_CTRL=sizes["N_CTRL"])
+        loop_k = _instantiate(_loop_t, PLANT_DERIVATIVE=plant.derivative_kernel, CHAIN_STATE=plant.chain_state_kernel,
+                              CONTROLLER=ctrl_k, **sizes)
+        self.rhs_kernel = _instantiate(_rhs_t, LOOP=loop_k, WORKSPACE=ws_k)
         ratio_k = _instantiate(_max_ratio_t, CHAIN_STATE=plant.chain_state_kernel, REF=ref_k,
                                N_PLANT=sizes["N_PLANT"])
-        self.rk45_kernel = _instantiate(_rk45_t, RHS=self.rhs_kernel, RATIO=ratio_k)
+        self.rk45_kernel = _instantiate(_rk45_t, LOOP=loop_k, WORKSPACE=ws_k, RATIO=ratio_k)
         self.signals_kernel = _instantiate(_signals_t, CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k,
-                                           N=n, **sizes)
+                                           WORKSPACE=ws_k, N=n, **sizes)
         specs = [getattr(d, name).spec for name in ("funnel", "rate", "leakage", "epsilon")]
         self.args = (
             np.array([k for k, _ in specs], dtype=np.int64),

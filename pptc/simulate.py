@@ -336,7 +336,8 @@ def _compiled_rk45(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states
         elif code == NONFINITE_STATE:
             last_good[:] = [t_old, y_old.copy()]
             raise NonFiniteError(t, loop.describe_nonfinite(y))
-        else:  # STEP_TOO_SMALL, as scipy words it
+        else:  # STEP_TOO_SMALL, as scipy words it; (t, y) is the last accepted step
+            last_good[:] = [t, y.copy()]
             return _solver_failed(loop, t, y, "Required step size is less than spacing between numbers.")
 
 

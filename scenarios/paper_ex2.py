@@ -357,6 +357,7 @@ def _metrics(res: pptc.SimulationResult, cfg: Example2Config, paper_rho: np.ndar
         "status": res.status,
         "message": res.message,
         "n_rhs": res.n_rhs,
+        "engine": res.engine,
     }
 
 

@@ -186,20 +186,11 @@ def test_u0_is_the_papers_small_initial_effort():
 
 
 # ------------------------------------------------------------------------------------------ the comparison
-# The full 20 s run of all six controllers takes ~5 min (ablation-constant-rate alone ~3.5 min, its
-# initial transient is extremely stiff), too long for the suite: the proposed law and the DSC
-# baseline run the full 20 s, ppc-exp and two ablations the first 5 s, and ablation-constant-rate
-# is checked at t = 0 (its point: the initial control), see test_constant_rate_initial_control.
+# The full 20 s run of all six controllers (about 25 s: the proposed law and the ablations on the
+# compiled engine, the baselines in Python), once per module.
 @pytest.fixture(scope="module")
 def full():
-    return run_example2(dataclasses.replace(CFG, controllers=("proposed", "dsc")), RunContext(quiet=True))
-
-
-@pytest.fixture(scope="module")
-def first5():
-    cfg = dataclasses.replace(CFG, t_final=5.0,
-                              controllers=("ppc-exp", "ablation-constant-leakage", "ablation-exp-funnel"))
-    return run_example2(cfg, RunContext(quiet=True))
+    return run_example2(CFG, RunContext(quiet=True))
 
 
 # As measured (RK45 rtol 1e-6, atol 1e-8, 1 ms grid; docs/paper_ex2.md). Values set by the chattering
@@ -209,16 +200,19 @@ MEASURED_20S = {
                  "max_w1_15_20": 0.5678, "u_0": 0.14397, "u_max": 60.743, "energy": 2615.11},
     "dsc": {"e_T": -2.2711e-02, "max_ratio": 4.6804, "max_e_after_T": 9.361e-02, "max_e_15_20": 6.025e-02,
             "max_w1_15_20": 1.486e-02, "u_0": 13.8943, "u_max": 14.413, "energy": 27.367},
+    "ppc-exp": {"e_T": -6.5807e-05, "max_ratio": 0.42765, "max_e_after_T": 4.385e-04, "max_e_15_20": 3.106e-04,
+                "max_w1_15_20": 1.503, "u_0": 26.774, "u_max": 79.135, "energy": 4619.4},
+    "ablation-constant-leakage": {"e_T": -3.5380e-04, "max_ratio": 0.4000, "max_e_after_T": 8.725e-04,
+                                  "max_e_15_20": 2.265e-04, "max_w1_15_20": 0.2611, "u_0": 0.14397, "u_max": 56.57,
+                                  "energy": 2054.2},
+    "ablation-exp-funnel": {"e_T": 3.5453e-05, "max_ratio": 0.62158, "max_e_after_T": 8.385e-04,
+                            "max_e_15_20": 7.494e-05, "max_w1_15_20": 0.5600, "u_0": 5.5056, "u_max": 60.46,
+                            "energy": 2669.1},
+    "ablation-constant-rate": {"e_T": -3.1066e-04, "max_ratio": 0.57730, "max_e_after_T": 8.417e-04,
+                               "max_e_15_20": 7.492e-05, "max_w1_15_20": 0.5675, "u_0": 24898.56, "u_max": 24898.56,
+                               "energy": 793593.0},
 }
-MEASURED_5S = {
-    "ppc-exp": {"e_T": -6.5692e-05, "max_ratio": 0.42765, "max_e_after_T": 4.385e-04, "max_w1_0.5_5": 1.1026,
-                "u_0": 26.774, "u_max": 79.135, "energy": 996.48},
-    "ablation-constant-leakage": {"e_T": -3.5380e-04, "max_ratio": 0.4000, "max_e_after_T": 7.3521e-04,
-                                  "max_w1_0.5_5": 0.49755, "u_0": 0.14397, "u_max": 52.97, "energy": 773.29},
-    "ablation-exp-funnel": {"e_T": 3.5453e-05, "max_ratio": 0.62158, "max_e_after_T": 7.3211e-04,
-                            "max_w1_0.5_5": 0.43474, "u_0": 5.5056, "u_max": 46.063, "energy": 844.84},
-}
-LOOSE = ("u_max", "energy", "max_e_15_20", "max_w1_15_20", "max_e_after_T", "max_w1_0.5_5")
+LOOSE = ("u_max", "energy", "max_e_15_20", "max_w1_15_20", "max_e_after_T")
 
 
 def _check_locked(out, measured):
@@ -257,13 +251,17 @@ def test_full_run_matches_the_measured_table(full):
 
 
 @pytest.mark.slow
-def test_first_five_seconds_of_the_other_controllers(first5):
-    assert first5.status == "completed", first5.message
-    for name in first5.metrics:
-        if isinstance(first5.metrics[name], dict) and "max_ratio" in first5.metrics[name]:
-            assert first5.metrics[name]["max_ratio"] < 1.0, name  # each stays in its own funnel
-    _check_locked(first5, MEASURED_5S)
-    assert first5.metrics["ablation-exp-funnel"]["u_0"] > 10 * first5.metrics["ablation-constant-leakage"]["u_0"]
+def test_every_controller_with_a_funnel_keeps_it_and_each_ingredient_matters(full):
+    m = full.metrics
+    for name in ("proposed", "ppc-exp", "ablation-constant-leakage", "ablation-exp-funnel", "ablation-constant-rate"):
+        assert m[name]["status"] == "completed" and m[name]["max_ratio"] < 1.0, name  # each keeps its own funnel
+    for name in ("proposed", "ablation-constant-leakage", "ablation-exp-funnel", "ablation-constant-rate"):
+        assert m[name]["engine"] == "compiled", name  # what `pptc run paper-ex2` runs them on
+    assert m["dsc"]["engine"] == m["ppc-exp"]["engine"] == "python"
+    p = m["proposed"]
+    assert m["ablation-constant-leakage"]["max_e_15_20"] > 2 * p["max_e_15_20"]  # the vanishing leakage
+    assert m["ablation-exp-funnel"]["u_0"] > 30 * p["u_0"]  # μ(t)'s zero initial slope
+    assert m["ablation-constant-rate"]["u_0"] > 1e5 * p["u_0"]  # the rate function starting at 1
 
 
 def test_constant_rate_initial_control():
