@@ -7,6 +7,7 @@ dynamics. Equation labels in comments (``eq:mu``, ``eq:alpha1``, ...) are the pa
 
 from pptc.baselines import AdaptiveDSC, DSCDesign
 from pptc.chain import DynamicSignal, StrictFeedbackChain, zero_bound
+from pptc.compiled import compile_reason
 from pptc.controller import ControllerSignals, PPTCController, PPTCDesign, StateLayout, sampled_step
 from pptc.functions import (
     Constant,
@@ -48,6 +49,7 @@ __all__ = [
     "StrictFeedbackChain",
     "TimeFunction",
     "VanishingLeakage",
+    "compile_reason",
     "performance_function",
     "rate_function",
     "sampled_step",

@@ -128,12 +128,29 @@ def _identity(value) -> str | None:
     return None
 
 
+def _kernel_sources_stamp() -> str:
+    """Size and time stamp of the pptc files whose kernels the templates inline (numba checks only this file)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    parts = []
+    for name in ("_law.py", "functions.py"):
+        st = os.stat(os.path.join(here, name))
+        parts.append(f"{name}:{st.st_size}:{st.st_mtime_ns}")
+    return ",".join(parts)
+
+
+_KERNEL_SOURCES = _kernel_sources_stamp()
+
+
 def _instantiate(template, inline: bool = False, **bound):
-    """``template`` compiled with its free names bound to ``bound``, disk-cached under a hashed name."""
+    """``template`` compiled with its free names bound to ``bound``, disk-cached under a hashed name.
+
+    The name hashes what was bound and the time stamps of pptc's kernel files, so that editing the law
+    or a time function, or a bound user function, makes a new instance instead of loading a stale one.
+    """
     idents = {name: _identity(v) for name, v in bound.items()}
     cacheable = all(v is not None for v in idents.values())
     if cacheable:
-        digest = hashlib.sha1(repr(sorted(idents.items())).encode()).hexdigest()[:16]
+        digest = hashlib.sha1(repr((_KERNEL_SOURCES, sorted(idents.items()))).encode()).hexdigest()[:16]
         memo_key = (template.__qualname__, digest)
     else:
         digest = f"x{id(bound)}"

@@ -412,7 +412,9 @@ def run_attitude_batch(cfg: SlewConfig, params: list[SatelliteParams], inertia_s
 
 
 def first_time_below(t: np.ndarray, err: np.ndarray, level: float) -> float | None:
-    """First time after which err stays below level (None if it never settles)."""
+    """First time after which err stays below level (None if it never settles, or nothing was logged)."""
+    if err.size == 0:
+        return None
     above = np.flatnonzero(err >= level)
     if above.size == 0:
         return float(t[0])

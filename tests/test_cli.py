@@ -226,7 +226,10 @@ def test_sigint_leaves_a_readable_folder(tmp_path):
     import time
 
     args = ["run", "slew", "--out", str(tmp_path), "--set", "t_final=200.0", "--set", "control.period=0.001"]
-    proc = subprocess.Popen([*PPTC, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # A shell that starts jobs in the background ignores SIGINT for them, and Python then never installs
+    # its Ctrl-C handler: give the child the default disposition, as an interactive terminal would.
+    proc = subprocess.Popen([*PPTC, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 60
     while time.time() < deadline:  # wait until the run has started
         try:
@@ -246,3 +249,22 @@ def test_sigint_leaves_a_readable_folder(tmp_path):
     from tests.rrd import entity_paths
 
     assert "/att/err/x/e" in entity_paths(tmp_path / "recording.rrd")
+
+
+def test_sigint_before_the_first_sample_is_still_a_clean_interrupt(tmp_path, monkeypatch):
+    """Ctrl-C before the loop has logged anything (e.g. while numba compiles): status interrupted, no crash."""
+    from scenarios import slew
+    from scenarios.cli import execute
+    from scenarios.registry import get_scenario
+
+    calls = [0]
+
+    def interrupted(self, tau):
+        calls[0] += 1
+        raise KeyboardInterrupt
+
+    scenario = get_scenario("slew")
+    cfg = scenario.config_type()
+    monkeypatch.setattr(slew.SatelliteBatch, "set_torque", interrupted)  # before the first sample is logged
+    summary = execute(scenario, cfg, tmp_path, seed=0, record=False, spawn=False, quiet=True)
+    assert calls[0] == 1 and summary["status"] == "interrupted", summary["message"]

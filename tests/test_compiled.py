@@ -195,6 +195,15 @@ def test_template_identity_tracks_what_is_bound():
     assert inst._cache.__class__.__name__ == "NullCache"
 
 
+def test_editing_a_kernel_file_names_a_new_instance(monkeypatch):
+    """numba checks only the template's own file; the law and time functions live elsewhere, so their
+    stamps are part of every instance's name (a stale instance would silently run an old law)."""
+    first = compiled._instantiate(compiled._function_reference_t, Y_D=upsilon_bar(2.5), DY_D=upsilon_bar(2.5))
+    monkeypatch.setattr(compiled, "_KERNEL_SOURCES", compiled._KERNEL_SOURCES + " (edited)")
+    second = compiled._instantiate(compiled._function_reference_t, Y_D=upsilon_bar(2.5), DY_D=upsilon_bar(2.5))
+    assert first.py_func.__qualname__ != second.py_func.__qualname__
+
+
 def test_a_new_process_loads_the_compiled_loop_from_the_disk_cache():
     _run("compiled", t_final=0.05)  # makes sure every instance is on disk
     code = (
