@@ -28,8 +28,8 @@ The wiring calls the user's functions, so it has to be compiled for each set of 
 cache closures, and compiling the wiring takes seconds, longer than a whole Example 2 run. So each
 piece of wiring is a plain Python *template* whose free names (``PLANT_DERIVATIVE``, ``KNOWN``, ...)
 are bound by :func:`_instantiate` to the compiled parts, under a name that carries a hash of what
-was bound (each bound function's module, name, closure constants and its source file's size and
-time stamp). numba then caches every instantiation on disk like any module-level function; a new
+was bound (each bound function's module, name, code, closure constants and its source file's size
+and time stamp, and the time stamps of pptc's kernel files). numba then caches every instantiation on disk like any module-level function; a new
 process loads it in milliseconds. A function whose identity cannot be hashed this way (a closure
 over something other than numbers) is compiled without a disk cache.
 """
@@ -124,7 +124,11 @@ def _identity(value) -> str | None:
             st = os.stat(path)
         except (TypeError, OSError):
             return None
-        return f"{fn.__module__}.{fn.__qualname__}@{path}:{st.st_size}:{st.st_mtime_ns}({','.join(cells)})"
+        # qualname alone is not unique (two lambdas in one function): the code object's content is part of it
+        code = fn.__code__
+        body = hashlib.sha1(code.co_code + repr((code.co_consts, code.co_names, code.co_varnames)).encode())
+        return (f"{fn.__module__}.{fn.__qualname__}:{code.co_firstlineno}:{body.hexdigest()[:12]}"
+                f"@{path}:{st.st_size}:{st.st_mtime_ns}({','.join(cells)})")
     return None
 
 

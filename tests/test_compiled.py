@@ -50,10 +50,10 @@ def test_compiled_rk45_steps_like_scipy_rk45():
     assert a.e[i_T, 0] == pytest.approx(b.e[i_T, 0], rel=1e-9)
 
 
-def test_compiled_right_hand_side_is_the_python_one_bit_for_bit():
-    """With a scipy-stepped method both engines call the same kernels: identical trajectories and outputs."""
-    dop = pptc.Adaptive(method="DOP853", rtol=1e-6, atol=1e-8)
-    a, b = _run("compiled", t_final=0.4, solver=dop), _run("python", t_final=0.4, solver=dop)
+@pytest.mark.parametrize("solver", [pptc.Adaptive(method="DOP853", rtol=1e-6, atol=1e-8), pptc.FixedStep(dt=2e-4)])
+def test_compiled_right_hand_side_is_the_python_one_bit_for_bit(solver):
+    """With a Python-stepped method both engines call the same kernels: identical trajectories and outputs."""
+    a, b = _run("compiled", t_final=0.4, solver=solver), _run("python", t_final=0.4, solver=solver)
     assert a.n_rhs == b.n_rhs
     for name in ("plant_state", "u", "e", "z", "omega", "alpha", "theta_hat", "gamma_hat", "r", "rho", "sigma1",
                  "sigma2", "epsilon", "energy", "chain_state"):
@@ -65,6 +65,20 @@ def test_auto_compiles_only_what_can_be_compiled():
     assert _run("auto", t_final=0.05, name="dsc").engine == "python"  # the baselines have no compiled law
     ctrl = build_controller("dsc", CFG)
     assert "AdaptiveDSC" in compiled.compile_reason(Example2Plant(), ctrl)
+
+
+def test_a_time_function_without_a_kernel_is_named():
+    class Half:  # a user's own funnel: value and derivative, no compiled kernel
+        def value(self, t):
+            return 0.25 + 0.0 * np.asarray(t)
+
+        def derivative(self, t):
+            return 0.0 * np.asarray(t)
+
+    ctrl = build_controller("proposed", CFG)
+    design = dataclasses.replace(ctrl.design, funnel=Half())
+    other = pptc.PPTCController(ctrl.chain, design, ctrl.reference)
+    assert "design.funnel (Half) has no compiled kernel" in compiled.compile_reason(Example2Plant(), other)
 
 
 def _lambda_chain_controller():
@@ -191,6 +205,8 @@ def test_template_identity_tracks_what_is_bound():
         return x * arr[0]
 
     assert compiled._identity(over_array) is None  # not hashable by value: compiled without a disk cache
+    twins = (njit(lambda t: np.ones(1) * t), njit(lambda t: np.ones(1) * 2.0 * t))  # one qualname, one line
+    assert compiled._identity(twins[0]) != compiled._identity(twins[1])
     inst = compiled._instantiate(compiled._function_reference_t, Y_D=over_array, DY_D=over_array)
     assert inst._cache.__class__.__name__ == "NullCache"
 
