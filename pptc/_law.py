@@ -21,11 +21,24 @@ import math
 import numpy as np
 from numba import njit
 
+# Division by zero gives inf/nan as in numpy (error_model="numpy"), so that a loop that meets the barrier
+# ends with the status non_finite / funnel_breached instead of an exception.
+
 # Rows of the ``gains`` matrix.
 G_LOWER, VARSIGMA_Z, VARSIGMA_OMEGA, IOTA_THETA, IOTA_GAMMA = range(5)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def row_sq_sums(phi, out, col):
+    """out[k, col] = φ_kᵀφ_k for each row k of phi (m, r), summed in order (both engines use this)."""
+    for k in range(phi.shape[0]):
+        acc = 0.0
+        for j in range(phi.shape[1]):
+            acc += phi[k, j] * phi[k, j]
+        out[k, col] = acc
+
+
+@njit(cache=True, error_model="numpy")
 def law(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, psi, upsilon, gains, s, n_r, c_bar, d,
         initialise):
     """Evaluate the law; returns (u, derivative, decay, e, z, omega, alpha, varphi, lam) in new arrays."""
@@ -39,7 +52,7 @@ def law(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, psi, up
     return u, deriv, decay, e, z, omega, alpha, varphi, lam
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def law_into(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, psi, upsilon, gains, s, n_r, c_bar, d,
              initialise, u, deriv, decay, e, z, omega, alpha, varphi, lam):
     """The law, written into the given output arrays (the compiled loop reuses them across evaluations)."""

@@ -28,10 +28,10 @@ The wiring calls the user's functions, so it has to be compiled for each set of 
 cache closures, and compiling the wiring takes seconds, longer than a whole Example 2 run. So each
 piece of wiring is a plain Python *template* whose free names (``PLANT_DERIVATIVE``, ``KNOWN``, ...)
 are bound by :func:`_instantiate` to the compiled parts, under a name that carries a hash of what
-was bound (each bound function's module, name, code, closure constants and its source file's size
-and time stamp, and the time stamps of pptc's kernel files). numba then caches every instantiation on disk like any module-level function; a new
-process loads it in milliseconds. A function whose identity cannot be hashed this way (a closure
-over something other than numbers) is compiled without a disk cache.
+was bound (see :func:`_identity`) and of the time stamps of pptc's kernel files. numba then caches
+every instantiation on disk like any module-level function; a new process loads it in milliseconds.
+An instance binding anything that cannot be identified this way (a numba function compiled without
+``cache=True``, a closure over an array) is compiled without a disk cache, in every process.
 """
 
 # ruff: noqa: F821
@@ -48,7 +48,7 @@ from numba import njit
 from numba.extending import is_jitted
 from scipy import integrate
 
-from pptc._law import law_into
+from pptc._law import law_into, row_sq_sums
 from pptc.controller import PPTCController
 from pptc.functions import time_signal
 from pptc.reference import ConstantReference, FunctionReference
@@ -102,34 +102,49 @@ def compile_reason(plant, controller) -> str | None:
 _INSTANCES: dict = {}
 
 
+def _code_digest(code) -> str:
+    """A digest of a code object's content (nested code objects by content, not by address)."""
+    h = hashlib.sha1(code.co_code)
+    for c in code.co_consts:
+        h.update((_code_digest(c) if isinstance(c, types.CodeType) else repr(c)).encode())
+    h.update(repr((code.co_names, code.co_varnames, code.co_freevars)).encode())
+    return h.hexdigest()[:16]
+
+
 def _identity(value) -> str | None:
-    """A string that changes whenever ``value`` (a bound name of a template) could compile differently."""
+    """A string that changes whenever ``value`` (a bound name of a template) could compile differently,
+    or None when that cannot be told (the instance is then compiled without a disk cache).
+
+    A user's numba function counts only if it was compiled with ``cache=True``: it then has numba's own
+    caching rules (its module globals are frozen when compiled; edits to functions it calls in other
+    files are not detected), and no weaker ones. Its identity is its module, name, code, defaults,
+    closure constants and its source file's size and time stamp.
+    """
     if isinstance(value, bool | int | float | str) or value is None:
         return repr(value)
-    if isinstance(value, tuple) and all(isinstance(v, int | float) for v in value):
+    if isinstance(value, tuple) and all(isinstance(v, bool | int | float) for v in value):
         return repr(value)
+    if getattr(value, "_pptc_uncacheable", False):
+        return None
     key = getattr(value, "_pptc_key", None)
     if key is not None:
         return key
-    if is_jitted(value):
-        fn = value.py_func
-        cells = []
-        for cell in fn.__closure__ or ():
-            ident = _identity(cell.cell_contents)
-            if ident is None:
-                return None
-            cells.append(ident)
-        try:
-            path = inspect.getsourcefile(fn)
-            st = os.stat(path)
-        except (TypeError, OSError):
-            return None
-        # qualname alone is not unique (two lambdas in one function): the code object's content is part of it
-        code = fn.__code__
-        body = hashlib.sha1(code.co_code + repr((code.co_consts, code.co_names, code.co_varnames)).encode())
-        return (f"{fn.__module__}.{fn.__qualname__}:{code.co_firstlineno}:{body.hexdigest()[:12]}"
-                f"@{path}:{st.st_size}:{st.st_mtime_ns}({','.join(cells)})")
-    return None
+    if not is_jitted(value) or type(getattr(value, "_cache", None)).__name__ == "NullCache":
+        return None
+    fn = value.py_func
+    values = [c.cell_contents for c in fn.__closure__ or ()] + list(fn.__defaults__ or ())
+    values += [v for _, v in sorted((fn.__kwdefaults__ or {}).items())]
+    parts = [_identity(v) for v in values]
+    if any(p is None for p in parts):
+        return None
+    try:
+        path = inspect.getsourcefile(fn)
+        st = os.stat(path)
+    except (TypeError, OSError):
+        return None
+    code = fn.__code__  # the qualname alone is not unique (two lambdas in one function)
+    return (f"{fn.__module__}.{fn.__qualname__}:{code.co_firstlineno}:{_code_digest(code)}"
+            f"@{path}:{st.st_size}:{st.st_mtime_ns}({','.join(parts)})")
 
 
 def _kernel_sources_stamp() -> str:
@@ -156,9 +171,9 @@ def _instantiate(template, inline: bool = False, **bound):
     if cacheable:
         digest = hashlib.sha1(repr((_KERNEL_SOURCES, sorted(idents.items()))).encode()).hexdigest()[:16]
         memo_key = (template.__qualname__, digest)
-    else:
-        digest = f"x{id(bound)}"
+    else:  # the bound objects stay alive in the instance's globals, so their ids are not reused
         memo_key = (template.__qualname__, tuple((k, id(v)) for k, v in sorted(bound.items())))
+        digest = f"nocache{len(_INSTANCES)}"
     inst = _INSTANCES.get(memo_key)
     if inst is None:
         glob = dict(template.__globals__)
@@ -166,9 +181,11 @@ def _instantiate(template, inline: bool = False, **bound):
         fn = types.FunctionType(template.__code__, glob, template.__name__, template.__defaults__)
         fn.__qualname__ = f"{template.__qualname__}_{digest}"
         fn.__module__ = template.__module__
-        inst = njit(cache=cacheable, inline="always" if inline else "never")(fn)
+        inst = njit(cache=cacheable, inline="always" if inline else "never", error_model="numpy")(fn)
         if cacheable:
             inst._pptc_key = f"{template.__module__}.{fn.__qualname__}"
+        else:
+            inst._pptc_uncacheable = True
         _INSTANCES[memo_key] = inst
     return inst
 
@@ -177,12 +194,12 @@ def _instantiate(template, inline: bool = False, **bound):
 # The upper-case names in the templates (F821 for ruff) are bound per instantiation.
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _no_known(x, r, t, phi_sq, psi):
     return None
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _zero_upsilon(x1):
     return np.zeros(x1.shape[0])
 
@@ -194,11 +211,10 @@ def _known_step_t(x, r, t, phi_sq, psi):
     ph = PHI(xbar, t)
     a = PSI_STATE(xbar, r, t)
     b = PSI_DYNAMIC(xbar, r, t)
+    if ph.ndim != 2 or ph.shape[0] != x.shape[0] or a.size != x.shape[0] or b.size != x.shape[0]:
+        raise ValueError("a regressor or psi bound of the chain returned the wrong shape (see pptc.chain)")
+    row_sq_sums(ph, phi_sq, STEP)  # φ_iᵀφ_i
     for k in range(x.shape[0]):
-        acc = 0.0
-        for j in range(ph.shape[1]):
-            acc += ph[k, j] * ph[k, j]
-        phi_sq[k, STEP] = acc  # φ_iᵀφ_i
         psi[k, STEP] = a[k] + b[k]  # ψ̂_i1 + ψ̂_i2
 
 
@@ -224,6 +240,8 @@ def _controller_t(t, state, x, kinds, P, gains, scal, ws):
     sigma2, _ = time_signal(kinds[2], P[2], t)
     eps, _ = time_signal(kinds[3], P[3], t)
     y_d, dy_d = REF(t)
+    if y_d.size != M or dy_d.size != M:
+        raise ValueError("the reference returned arrays of the wrong size (must be (n_chains,))")
     r = ws[11]
     if N_R:
         for k in range(M):
@@ -231,6 +249,8 @@ def _controller_t(t, state, x, kinds, P, gains, scal, ws):
     phi_sq, psi = ws[9], ws[10]
     KNOWN(x, r, t, phi_sq, psi)
     ups = UPSILON(np.ascontiguousarray(x[:, 0]))
+    if ups.size != M:
+        raise ValueError("the dynamic signal's upsilon_bar returned an array of the wrong size")
     law_into(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, psi, ups, gains, scal[0], N_R, scal[1],
              scal[2], False, ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], ws[8])
     return rho_p, sigma1, sigma2, eps
@@ -240,9 +260,13 @@ def _loop_t(t, y, kinds, P, gains, scal, ws, out):
     """The closed-loop right-hand side [ẋ_plant, ẋ_controller, u²], written into ``out``."""
     xp = y[:N_PLANT]
     x = np.ascontiguousarray(CHAIN_STATE(t, xp))
+    if x.shape[0] != M or x.shape[1] != N:
+        raise ValueError("the plant's chain_state_kernel returned the wrong shape (must be (n_chains, order))")
     CONTROLLER(t, y[N_PLANT : N_PLANT + N_CTRL], x, kinds, P, gains, scal, ws)
     u, dc = ws[0], ws[1]
     dp = PLANT_DERIVATIVE(t, xp, u)
+    if dp.size != N_PLANT:
+        raise ValueError("the plant's derivative_kernel returned an array of the wrong size (must be (state_size,))")
     for i in range(N_PLANT):
         out[i] = dp[i]
     for i in range(N_CTRL):
@@ -272,6 +296,8 @@ def _signals_t(ts, Y, kinds, P, gains, scal):
     for k in range(n_t):
         t = ts[k]
         x = np.ascontiguousarray(CHAIN_STATE(t, Y[k, :N_PLANT]))
+        if x.shape[0] != M or x.shape[1] != N:
+            raise ValueError("the plant's chain_state_kernel returned the wrong shape (must be (n_chains, order))")
         tsig[k, 0], tsig[k, 1], tsig[k, 2], tsig[k, 3] = CONTROLLER(t, Y[k, N_PLANT : N_PLANT + N_CTRL].copy(), x,
                                                                     kinds, P, gains, scal, ws)
         chain[k] = x
@@ -415,7 +441,7 @@ def _rk45_t(t, y0, f0, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_o
     return code, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, Q, f.copy()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dense(K, Q):
     """Q = Kᵀ P, the coefficients of the quartic dense output (written into Q, returned)."""
     for j in range(Q.shape[0]):
@@ -469,8 +495,8 @@ class CompiledLoop:
                               O_R=controller._r_slice.start)
         sizes = dict(N_PLANT=int(plant.state_size), N_CTRL=controller.layout.size, M=m)
         ws_k = _instantiate(_workspace_t, M=m, N=n, N_CTRL=sizes["N_CTRL"])
-        loop_k = _instantiate(_loop_t, PLANT_DERIVATIVE=plant.derivative_kernel, CHAIN_STATE=plant.chain_state_kernel,
-                              CONTROLLER=ctrl_k, **sizes)
+        loop_k = _instantiate(_loop_t, N=n, PLANT_DERIVATIVE=plant.derivative_kernel,
+                              CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k, **sizes)
         self.rhs_kernel = _instantiate(_rhs_t, LOOP=loop_k, WORKSPACE=ws_k)
         ratio_k = _instantiate(_max_ratio_t, CHAIN_STATE=plant.chain_state_kernel, REF=ref_k,
                                N_PLANT=sizes["N_PLANT"])

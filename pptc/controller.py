@@ -37,7 +37,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pptc._law import G_LOWER, IOTA_GAMMA, IOTA_THETA, VARSIGMA_OMEGA, VARSIGMA_Z, law
+from pptc._law import G_LOWER, IOTA_GAMMA, IOTA_THETA, VARSIGMA_OMEGA, VARSIGMA_Z, law, row_sq_sums
 from pptc._validate import per_step, positive
 from pptc.chain import StrictFeedbackChain
 from pptc.functions import (
@@ -462,13 +462,19 @@ class PPTCController:
         chain = self.chain
         rho_p, drho_p, sigma1, sigma2, eps, y_d, dy_d = self._time_signals(t)
         x = np.ascontiguousarray(x, dtype=float)
+        if x.shape != (m, n):
+            raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x.shape}")
+        if state.shape != (self.layout.size,):
+            raise ValueError(f"controller state must have shape ({self.layout.size},), got {state.shape}")
+        if not initialise and not (state.flags.writeable and state.flags.c_contiguous and state.dtype == float):
+            state = np.array(state, dtype=float)  # the kernel is compiled for writeable float arrays
         r_arr = state[self._r_slice] if self._n_r else self._no_r
         phi_sq = np.empty((m, n))
         psi = np.empty((m, n))
         for i in range(n):
             xbar = x[:, : i + 1]
-            phi = chain.regressors[i](xbar, t)
-            phi_sq[:, i] = np.sum(phi * phi, axis=1)  # φ_iᵀφ_i (unscaled; the kernel applies s²)
+            phi = np.ascontiguousarray(chain.regressors[i](xbar, t), dtype=float)
+            row_sq_sums(phi, phi_sq, i)  # φ_iᵀφ_i (unscaled; the law applies s²), as the compiled engine sums it
             psi[:, i] = chain.psi_state[i](xbar, r_arr, t) + chain.psi_dynamic[i](xbar, r_arr, t)  # ψ̂_i1 + ψ̂_i2
         ds = chain.dynamic_signal
         upsilon = np.asarray(ds.upsilon_bar(x[:, 0]), dtype=float) if ds is not None else self._zeros

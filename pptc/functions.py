@@ -62,7 +62,7 @@ KIND_PERFORMANCE_RATE, KIND_EXP_EPSILON, KIND_FLOORED_EPSILON, KIND_LEAKAGE, KIN
 SPEC_SIZE = 8  # length of a parameter vector p
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _mu(t, mu0, muT, T, upsilon):
     """(μ, μ̇) of eq:mu."""
     if t < T:
@@ -73,7 +73,7 @@ def _mu(t, mu0, muT, T, upsilon):
     return muT, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _epsilon(kind, a, b, c, t):
     """(ε, ε̇): kind 1 ε₀e^{−at} with p = (a, ε₀); kind 2 ε_min + (ε₀ − ε_min)e^{−at} with p = (a, ε_min, ε₀)."""
     decay = math.exp(-a * t)
@@ -82,7 +82,7 @@ def _epsilon(kind, a, b, c, t):
     return b + (c - b) * decay, -a * (c - b) * decay
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def time_signal(kind, p, t):
     """(value, derivative) at t of the built-in time function ``kind`` with parameters ``p``."""
     if kind == 0:  # PerformanceRate (μ₀, μ_T, T, υ)
@@ -100,7 +100,7 @@ def time_signal(kind, p, t):
     return p[0], 0.0  # Constant (level)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _time_signal_array(kind, p, t):
     out = np.empty((2, t.size))
     for k in range(t.size):

@@ -20,11 +20,13 @@ Controller contract: :class:`pptc.controller.PPTCController` or anything with th
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
+from numba.core.errors import NumbaError
 from scipy import integrate
 
 from pptc._validate import positive
@@ -150,8 +152,9 @@ class ClosedLoop:
     controller's methods; ``"compiled"`` makes one call into :class:`pptc.compiled.CompiledLoop`
     (the same law, time functions and plant functions, compiled together; a TypeError says why a
     loop cannot be compiled); ``"auto"`` compiles when :func:`pptc.compiled.compile_reason` finds
-    nothing against it. Either way the outputs (:meth:`signals`) and the funnel test come from the
-    controller's own methods. ``self.engine`` holds the engine used.
+    nothing against it and numba compiles it (else it warns and uses Python). With the compiled engine
+    the output signals and the funnel test of the compiled RK45 steps are compiled too, from the same
+    kernels (the law, the time functions, the plant's kernels). ``self.engine`` holds the engine used.
     """
 
     def __init__(self, plant: Plant, controller, engine: Engine = "python"):
@@ -164,7 +167,8 @@ class ClosedLoop:
         self.m = controller.m
         self.size = self.np_ + self.nc + self.m
         self.n_rhs = 0
-        if engine == "auto":
+        self.auto = engine == "auto"
+        if self.auto:
             engine = "compiled" if compile_reason(plant, controller) is None else "python"
         self.engine = engine
         self.compiled = CompiledLoop(plant, controller) if engine == "compiled" else None
@@ -185,8 +189,13 @@ class ClosedLoop:
             # cannot type fails here, before the run, and check that both paths agree at y0.
             try:
                 dy = self.compiled(t0, y0)
-            except Exception as exc:  # numba's typing errors have many classes
-                raise TypeError(f"the compiled closed loop could not be built: {exc}") from exc
+            except NumbaError as exc:  # typing or lowering failed: a function numba cannot compile this way
+                if not self.auto:
+                    raise TypeError(f"the compiled closed loop could not be built: {exc}") from exc
+                warnings.warn(f"engine='auto': numba could not compile this loop, running it in Python ({exc})",
+                              RuntimeWarning, stacklevel=3)
+                self.compiled, self.engine = None, "python"
+                return y0
             dy_py = self._python_rhs(t0, y0)
             if dy.shape != dy_py.shape or not np.allclose(dy, dy_py, rtol=1e-9, atol=1e-12, equal_nan=True):
                 raise ValueError(
@@ -224,13 +233,15 @@ class ClosedLoop:
         if hook is not None:
             hook(times)
 
-    def describe_nonfinite(self, v: np.ndarray) -> str:
+    def describe_nonfinite(self, v: np.ndarray, derivative: bool = True) -> str:
+        """Which entry of a loop vector (a right-hand side, or with ``derivative=False`` a state) is not finite."""
         k = int(np.flatnonzero(~np.isfinite(v))[0])
+        what = " derivative" if derivative else ""
         if k < self.np_:
-            return f"plant state derivative [{k}]"
+            return f"plant state{what} [{k}]"
         if k < self.np_ + self.nc:
-            return f"controller state derivative '{self.controller.layout.which(k - self.np_)}'"
-        return "control input u"
+            return f"controller state{what} '{self.controller.layout.which(k - self.np_)}'"
+        return "control input u" if derivative else "control energy"
 
     def breach(self, t: float, y: np.ndarray) -> np.ndarray:
         """|z₁| per chain at (t, y)."""
@@ -315,7 +326,7 @@ def _compiled_rk45(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states
     i_next = 1
     while True:
         code, t, y, f, h_abs, i_new, n_rhs, t_old, y_old, Q, dy = loop.compiled.rk45_chunk(
-            t, y, f, h_abs, t_end, solver.rtol, solver.atol, solver.max_step, t_eval, i_next, Y_out)
+            t, y, f, h_abs, t_end, ode.rtol, ode.atol, ode.max_step, t_eval, i_next, Y_out)  # as scipy validated them
         loop.n_rhs += n_rhs
         for k in range(i_next, i_new):
             times.append(float(t_eval[k]))
@@ -335,7 +346,7 @@ def _compiled_rk45(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states
             raise NonFiniteError(t, loop.describe_nonfinite(dy))
         elif code == NONFINITE_STATE:
             last_good[:] = [t_old, y_old.copy()]
-            raise NonFiniteError(t, loop.describe_nonfinite(y))
+            raise NonFiniteError(t, loop.describe_nonfinite(y, derivative=False))
         else:  # STEP_TOO_SMALL, as scipy words it; (t, y) is the last accepted step
             last_good[:] = [t, y.copy()]
             return _solver_failed(loop, t, y, "Required step size is less than spacing between numbers.")
@@ -423,7 +434,7 @@ def simulate(
                     y_new = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
                     tb = ta + h if j < k - 1 else float(t_next)
                     if not np.all(np.isfinite(y_new)):
-                        raise NonFiniteError(tb, loop.describe_nonfinite(y_new))
+                        raise NonFiniteError(tb, loop.describe_nonfinite(y_new, derivative=False))
                     if np.max(loop.breach(tb, y_new)) >= 1.0:
                         status, message = _breach_status(loop, tb, y_new)
                         t_stop = tb
@@ -452,7 +463,7 @@ def simulate(
                     status, message, t_stop = _solver_failed(loop, ode.t, ode.y, msg)
                     break
                 if not np.all(np.isfinite(ode.y)):
-                    raise NonFiniteError(ode.t, loop.describe_nonfinite(ode.y))
+                    raise NonFiniteError(ode.t, loop.describe_nonfinite(ode.y, derivative=False))
                 dense = None
                 breached = np.max(loop.breach(ode.t, ode.y)) >= 1.0
                 if not breached:

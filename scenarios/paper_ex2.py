@@ -133,7 +133,7 @@ def upsilon_bar(coefficient: float):
     """Ῡ(x₁) = c x₁⁴ of the dynamic signal, a numba function (one per coefficient)."""
     c = float(coefficient)
 
-    @njit
+    @njit(cache=True)  # cache=True: the compiled loop that binds it may then be cached too (pptc.compiled)
     def upsilon(x1: np.ndarray) -> np.ndarray:
         return c * x1**4
 

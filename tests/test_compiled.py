@@ -205,10 +205,29 @@ def test_template_identity_tracks_what_is_bound():
         return x * arr[0]
 
     assert compiled._identity(over_array) is None  # not hashable by value: compiled without a disk cache
-    twins = (njit(lambda t: np.ones(1) * t), njit(lambda t: np.ones(1) * 2.0 * t))  # one qualname, one line
+
+    @njit
+    def uncached(x):
+        return x
+
+    # numba does not cache it itself, so its globals and callees may change unseen: no disk cache either
+    assert compiled._identity(uncached) is None
+
+    def make(a):
+        @njit(cache=True)
+        def with_default(x, a=a):
+            return x * a
+
+        return with_default
+
+    assert compiled._identity(make(1.0)) != compiled._identity(make(100.0))  # defaults are part of it
+    twins = (njit(cache=True)(lambda t: np.ones(1) * t), njit(cache=True)(lambda t: np.ones(1) * 2.0 * t))  # 1 qualname
     assert compiled._identity(twins[0]) != compiled._identity(twins[1])
     inst = compiled._instantiate(compiled._function_reference_t, Y_D=over_array, DY_D=over_array)
     assert inst._cache.__class__.__name__ == "NullCache"
+    assert compiled._identity(inst) is None  # and neither is anything that binds it
+    parent = compiled._instantiate(compiled._constant_reference_t, VALUES=(1.0,))
+    assert compiled._identity(parent) is not None
 
 
 def test_editing_a_kernel_file_names_a_new_instance(monkeypatch):
@@ -273,3 +292,43 @@ def test_loop_without_dynamic_signal_and_with_a_constant_reference_compiles():
     assert a.engine == "compiled" and a.success and b.success and a.n_rhs == b.n_rhs
     np.testing.assert_allclose(a.plant_state, b.plant_state, rtol=1e-9, atol=1e-12)
     assert np.all(np.abs(a.e[-1]) < 0.05) and math.isfinite(a.energy[-1].sum())
+
+
+@njit(cache=True)
+def _scalar_yd(t):
+    return 0.5 * (math.sin(t) + math.sin(0.5 * t))  # a float, not the (m,) array the compiled loop needs
+
+
+@njit(cache=True)
+def _scalar_dyd(t):
+    return 0.5 * (math.cos(t) + 0.5 * math.cos(0.5 * t))
+
+
+def test_auto_falls_back_to_python_with_a_warning_when_numba_cannot_compile():
+    ctrl = build_controller("proposed", CFG)
+    ref = pptc.FunctionReference(_scalar_yd, _scalar_dyd)  # the Python path accepts floats (atleast_1d)
+    t_eval = output_grid(0.05, 1e-3, ())
+    with pytest.warns(RuntimeWarning, match="numba could not compile this loop, running it in Python"):
+        res = pptc.simulate(Example2Plant(), pptc.PPTCController(ctrl.chain, ctrl.design, ref), np.array(CFG.x0),
+                            t_eval, engine="auto")
+    assert res.success and res.engine == "python"
+    with pytest.raises(TypeError, match="the compiled closed loop could not be built"):
+        pptc.simulate(Example2Plant(), pptc.PPTCController(ctrl.chain, ctrl.design, ref), np.array(CFG.x0),
+                      t_eval, engine="compiled")
+
+
+def test_evaluate_accepts_a_read_only_state_and_divides_like_numpy():
+    ctrl = build_controller("proposed", CFG)
+    x = np.array([[0.2, 0.1]])
+    state = ctrl.initial_state(0.0, x)
+    frozen = np.broadcast_to(state, state.shape)  # read-only view
+    np.testing.assert_array_equal(ctrl.evaluate(0.3, frozen, x).u, ctrl.evaluate(0.3, state, x).u)
+    # |z1| = 1 exactly (the barrier): inf/nan as numpy gives, not an exception (simulate then reports it)
+    two = pptc.PPTCController(ctrl.chain, ctrl.design, pptc.ConstantReference((0.0, 0.0)), n_chains=2)
+    st2 = two.layout.pack(alpha_c=np.zeros((2, 1)), theta_hat=np.zeros((2, 2)), gamma_hat=np.zeros((2, 1)),
+                          r=np.zeros((2, 1)))
+    rho0 = two.design.funnel.value(0.0)
+    sig = two.evaluate(0.0, st2, np.array([[rho0, 0.1], [0.1, 0.1]]))
+    assert not np.isfinite(sig.u[0]) and np.isfinite(sig.u[1])
+    with pytest.raises(ValueError, match=r"chain states must have shape \(n_chains, order\) = \(2, 2\)"):
+        two.evaluate(0.0, st2, np.zeros((2, 3)))
