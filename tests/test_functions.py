@@ -154,3 +154,42 @@ def test_exponential_funnel_and_constant():
     assert np.all(c.value(np.zeros(4)) == 100.0)
     with pytest.raises(ValueError, match="rho_inf must be < rho_0"):
         ExponentialFunnel(rho_0=0.1, rho_inf=0.2, rate=1.0)
+
+
+@given(mu_params, st.floats(0.0, 2.0))
+@settings(max_examples=200, deadline=None)
+def test_compiled_mu_equals_the_papers_form(p, frac):
+    """The compiled kernel against eq:mu as the paper prints it, (υ²+1)t² + T² − 2Tt in the denominator."""
+    mu0, muT, T, ups = p
+    t = frac * T
+    f = PerformanceRate(mu_0=mu0, mu_T=muT, T=T, upsilon=ups)
+    if t < T:
+        den = (ups**2 + 1.0) * t * t + T * T - 2.0 * T * t
+        want = muT + (mu0 - muT) * (T - t) ** 2 / den
+        dwant = (mu0 - muT) * (-2.0 * (T - t) * den - (T - t) ** 2 * (2.0 * (ups**2 + 1.0) * t - 2.0 * T)) / den**2
+    else:
+        want, dwant = muT, 0.0
+    assert f.value(t) == pytest.approx(want, rel=1e-11, abs=1e-13)
+    assert f.derivative(t) == pytest.approx(dwant, rel=1e-8, abs=1e-10 * abs(mu0 - muT) / T)
+    arr = f.value(np.array([[t, t], [t, t]]))
+    assert arr.shape == (2, 2) and np.all(arr == f.value(t))  # arrays keep their shape, same numbers
+
+
+class _OwnEpsilon:
+    """A user's ε(t) without a compiled kernel: σ₂ then composes it in Python."""
+
+    def value(self, t):
+        return np.exp(-0.3 * np.asarray(t, dtype=float)) + 0.0
+
+    def derivative(self, t):
+        return -0.3 * np.exp(-0.3 * np.asarray(t, dtype=float))
+
+
+@given(st.floats(0.0, 30.0))
+def test_leakage_with_a_users_epsilon_equals_the_compiled_one(t):
+    sig = rate_function(100.0, 0.5, 0.2)
+    compiled = VanishingLeakage(rate=sig, epsilon=ExponentialEpsilon(rate=0.3))
+    own = VanishingLeakage(rate=sig, epsilon=_OwnEpsilon())
+    assert compiled.spec is not None and own.spec is None
+    assert float(own.value(t)) == pytest.approx(compiled.value(t), rel=1e-13)
+    assert float(own.derivative(t)) == pytest.approx(compiled.derivative(t), rel=1e-12, abs=1e-14)
