@@ -34,6 +34,7 @@ class SolverConfig:
     rtol: float = 1e-8  # adaptive methods only
     atol: float = 1e-10  # adaptive methods only
     dt: float = 1e-4  # rk4 only [s]
+    engine: Literal["auto", "compiled", "python"] = "auto"  # the loop's right-hand side: compiled when it can be
 
     def build(self) -> pptc.Adaptive | pptc.FixedStep:
         if self.method == "rk4":
@@ -42,6 +43,8 @@ class SolverConfig:
 
     def __post_init__(self):
         self.build()  # validates the numbers
+        if self.engine not in ("auto", "compiled", "python"):
+            raise ValueError(f"solver.engine must be 'auto', 'compiled' or 'python', got {self.engine!r}")
 
 
 class Example1Plant:
@@ -130,6 +133,7 @@ def run_example1(cfg: Example1Config, ctx: RunContext) -> RunOutput:
         key = f"{sb:g}"
         res = pptc.simulate(
             Example1Plant(), ctrl, np.array([cfg.x0]), t_eval, solver=solver, theta_hat0=cfg.theta_hat0,
+            engine=cfg.solver.engine,
             progress=(lambda t, _sb=sb: ctx.progress(t, cfg.t_final)) if ctx.progress else None,
         )
         x = res.chain_state[:, 0, 0]

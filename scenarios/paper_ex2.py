@@ -375,7 +375,7 @@ def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
         wall0 = time.perf_counter()
         res = pptc.simulate(
             Example2Plant(), ctrl, x0, t_eval, solver=solver, theta_hat0=cfg.theta_hat0, gamma_hat0=cfg.gamma_hat0,
-            progress=(lambda t: ctx.progress(t, cfg.t_final)) if ctx.progress else None,
+            engine=cfg.solver.engine, progress=(lambda t: ctx.progress(t, cfg.t_final)) if ctx.progress else None,
         )
         metrics[name] = _metrics(res, cfg, paper_rho)
         metrics[name]["wall_s"] = time.perf_counter() - wall0

@@ -268,3 +268,14 @@ def test_sigint_before_the_first_sample_is_still_a_clean_interrupt(tmp_path, mon
     monkeypatch.setattr(slew.SatelliteBatch, "set_torque", interrupted)  # before the first sample is logged
     summary = execute(scenario, cfg, tmp_path, seed=0, record=False, spawn=False, quiet=True)
     assert calls[0] == 1 and summary["status"] == "interrupted", summary["message"]
+
+
+def test_the_engine_is_a_config_field_and_a_refusal_is_bad_input(tmp_path):
+    p = run("run", "paper-ex2", "--controller", "proposed", "--set", "t_final=1.0", "--set",
+            'solver.engine="python"', "--out", str(tmp_path / "py"), "--no-record", "--quiet")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((tmp_path / "py" / "summary.json").read_text())["metrics"]["proposed"]
+    assert m["engine"] == "python"
+    # Example 1's plant has no numba kernels: forcing the compiled engine is refused before anything runs
+    p = run("run", "paper-ex1", "--set", 'solver.engine="compiled"', "--out", str(tmp_path / "ex1"), "--quiet")
+    assert p.returncode == 2 and "the plant has no numba @njit derivative_kernel" in p.stderr
