@@ -7,7 +7,7 @@ dynamics. Equation labels in comments (``eq:mu``, ``eq:alpha1``, ...) are the pa
 
 from pptc.baselines import AdaptiveDSC, DSCDesign
 from pptc.chain import DynamicSignal, StrictFeedbackChain, zero_bound
-from pptc.compiled import compile_reason
+from pptc.compiled import KernelPlant, compile_reason
 from pptc.controller import ControllerSignals, PPTCController, PPTCDesign, StateLayout, sampled_step
 from pptc.functions import (
     Constant,
@@ -39,6 +39,7 @@ __all__ = [
     "FixedStep",
     "FlooredExponentialEpsilon",
     "FunctionReference",
+    "KernelPlant",
     "PPTCController",
     "PPTCDesign",
     "PerformanceRate",

@@ -17,8 +17,9 @@ What can be compiled
 * the reference: :class:`~pptc.reference.ConstantReference`, or a
   :class:`~pptc.reference.FunctionReference` of two ``@njit`` functions t → (m,) arrays;
 * the plant: ``derivative_kernel(t, x, u)`` and ``chain_state_kernel(t, x)`` attributes, ``@njit``
-  functions returning what ``derivative`` and ``chain_state`` return (the plant's methods should
-  simply call them; :meth:`pptc.simulate.ClosedLoop.initial_state` checks that both paths agree).
+  functions returning what ``derivative`` and ``chain_state`` return. :class:`KernelPlant` gives the
+  methods that call them; a plant with methods of its own is checked against its kernels at t0 by
+  :meth:`pptc.simulate.ClosedLoop.initial_state`.
 
 :func:`compile_reason` says, in one line, why a loop cannot be compiled (or returns None).
 
@@ -53,7 +54,7 @@ from pptc.controller import PPTCController
 from pptc.functions import time_signal
 from pptc.reference import ConstantReference, FunctionReference
 
-__all__ = ["CHUNK_STEPS", "CompiledLoop", "RK45Dense", "compile_reason"]
+__all__ = ["CHUNK_STEPS", "CompiledLoop", "KernelPlant", "RK45Dense", "compile_reason"]
 
 # Accepted steps per call of the compiled RK45 stepper: control returns to Python between chunks for
 # progress reports and Ctrl-C (a chunk takes a few milliseconds).
@@ -462,6 +463,23 @@ class RK45Dense:
     def __call__(self, t: float) -> np.ndarray:
         x = (t - self.t_old) / self.h
         return self.y_old + self.h * (self.Q @ np.cumprod(np.full(self.Q.shape[1], x)))
+
+
+class KernelPlant:
+    """Base class of a plant given by its numba kernels: ``derivative`` and ``chain_state`` call them.
+
+    A subclass sets ``state_size`` and the two kernels (``staticmethod(f)`` of ``@njit`` functions
+    ``derivative_kernel(t, x, u) -> (state_size,)`` and ``chain_state_kernel(t, x) -> (m, n)``); both
+    engines of :func:`pptc.simulate` then evaluate the same functions.
+    """
+
+    state_size: int
+
+    def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return self.derivative_kernel(float(t), np.asarray(x, dtype=float), np.asarray(u, dtype=float))
+
+    def chain_state(self, t: float, x: np.ndarray) -> np.ndarray:
+        return self.chain_state_kernel(float(t), np.asarray(x, dtype=float))
 
 
 class CompiledLoop:

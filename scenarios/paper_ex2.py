@@ -88,22 +88,16 @@ def example2_chain_state(t: float, x: np.ndarray) -> np.ndarray:
     return out
 
 
-class Example2Plant:
+class Example2Plant(pptc.KernelPlant):
     """The plant of Example 2; state (ξ, x₁, x₂), chain state (x₁, x₂) (m = 1, n = 2).
 
-    The dynamics are numba functions (``derivative_kernel``, ``chain_state_kernel``), so that
-    :func:`pptc.simulate` can compile the whole loop (:mod:`pptc.compiled`); the methods call them.
+    The dynamics are numba functions, so that :func:`pptc.simulate` can compile the whole loop
+    (:mod:`pptc.compiled`); the inherited methods call them.
     """
 
     state_size = 3
     derivative_kernel = staticmethod(example2_derivative)
     chain_state_kernel = staticmethod(example2_chain_state)
-
-    def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return example2_derivative(float(t), np.asarray(x, dtype=float), np.asarray(u, dtype=float))
-
-    def chain_state(self, t: float, x: np.ndarray) -> np.ndarray:
-        return example2_chain_state(float(t), np.asarray(x, dtype=float))
 
 
 # What the controller is told, as numba functions (callable from Python with (m, i) arrays, and compiled).

@@ -19,7 +19,6 @@ from scenarios.paper_ex2 import (
     Example2Config,
     Example2Plant,
     build_controller,
-    example2_chain_state,
     example2_derivative,
     upsilon_bar,
 )
@@ -118,7 +117,10 @@ def _other_derivative(t, x, u):
 
 
 class _InconsistentPlant(Example2Plant):
-    derivative_kernel = staticmethod(_other_derivative)  # the methods still call example2_derivative
+    derivative_kernel = staticmethod(_other_derivative)
+
+    def derivative(self, t, x, u):  # a method of its own that does not call the kernel
+        return example2_derivative(float(t), np.asarray(x, dtype=float), np.asarray(u, dtype=float))
 
 
 def test_kernels_that_disagree_with_the_methods_are_refused():
@@ -131,16 +133,8 @@ def _flipped_derivative(t, x, u):
     return example2_derivative(t, x, -u)  # the control acts with the wrong sign: the error leaves the funnel
 
 
-class _FlippedPlant:
-    state_size = 3
+class _FlippedPlant(Example2Plant):
     derivative_kernel = staticmethod(_flipped_derivative)
-    chain_state_kernel = staticmethod(example2_chain_state)
-
-    def derivative(self, t, x, u):
-        return _flipped_derivative(float(t), np.asarray(x, dtype=float), np.asarray(u, dtype=float))
-
-    def chain_state(self, t, x):
-        return example2_chain_state(float(t), np.asarray(x, dtype=float))
 
 
 def test_breach_is_located_the_same_way_by_both_engines():
@@ -162,11 +156,8 @@ def _exploding_derivative(t, x, u):
     return out
 
 
-class _ExplodingPlant(_FlippedPlant):
+class _ExplodingPlant(Example2Plant):
     derivative_kernel = staticmethod(_exploding_derivative)
-
-    def derivative(self, t, x, u):
-        return _exploding_derivative(float(t), np.asarray(x, dtype=float), np.asarray(u, dtype=float))
 
 
 def test_non_finite_is_reported_the_same_way_by_both_engines():
@@ -271,16 +262,10 @@ def test_loop_without_dynamic_signal_and_with_a_constant_reference_compiles():
     def cs(t, x):
         return x.copy().reshape(-1, 1)
 
-    class Plant:
+    class Plant(pptc.KernelPlant):
         state_size = 3
         derivative_kernel = staticmethod(deriv)
         chain_state_kernel = staticmethod(cs)
-
-        def derivative(self, t, x, u):
-            return deriv(float(t), np.asarray(x, dtype=float), np.asarray(u, dtype=float))
-
-        def chain_state(self, t, x):
-            return cs(float(t), np.asarray(x, dtype=float))
 
     chain = pptc.StrictFeedbackChain(order=1, g_lower=(1.0,), regressors=(phi,), regressor_sizes=(1,))
     design = pptc.PPTCDesign.paper(T=1.0, rho_0=1.0, rho_T=0.05, sigma_bar=20.0)
