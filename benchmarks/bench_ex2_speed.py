@@ -179,7 +179,7 @@ def main(argv=None) -> int:
 
     import pptc
     from scenarios.paper import output_grid
-    from scenarios.paper_ex2 import Example2Config, build_controller
+    from scenarios.paper_ex2 import Example2Config, Example2Plant, build_controller
 
     cfg = Example2Config(controllers=("proposed",))
     t_eval = output_grid(cfg.t_final, cfg.output_dt, (cfg.T,))
@@ -193,7 +193,8 @@ def main(argv=None) -> int:
     y0_pptc = ctrl.initial_state(0.0, np.array([cfg.x0[1:]]))
     y0_sf = straightforward_initial_state(cfg.x0)
     assert abs(y0_sf[3] - y0_pptc[0]) <= 1e-12 * abs(y0_pptc[0]), (y0_sf[3], y0_pptc[0])
-    d_pptc = ClosedLoopCheck.rhs(cfg, 0.7, y0_sf)
+    # pptc's state order is the same: plant (ξ, x1, x2), controller (α1^c, ϑ̂1, ϑ̂2, γ̂1, r), ∫u²
+    d_pptc = pptc.ClosedLoop(Example2Plant(), ctrl, engine="python").rhs(0.7, y0_sf)
     d_sf = straightforward_rhs(0.7, y0_sf)
     assert np.allclose(d_sf, d_pptc, rtol=1e-12, atol=1e-14), (d_sf, d_pptc)  # the same equations
 
@@ -249,20 +250,6 @@ def main(argv=None) -> int:
     print(f"speed ratio straightforward / fast, cold cache:    {slow['wall']:.2f} s / {cold['wall']:.2f} s"
           f" = {slow['wall'] / cold['wall']:.1f}x  (once, after installing or editing pptc)")
     return 0 if ok else 1
-
-
-class ClosedLoopCheck:
-    """pptc's Python closed loop, to check that the straightforward right-hand side is the same system."""
-
-    @staticmethod
-    def rhs(cfg, t, y_sf):
-        import pptc
-        from scenarios.paper_ex2 import Example2Plant, build_controller
-
-        ctrl = build_controller("proposed", cfg)
-        loop = pptc.ClosedLoop(Example2Plant(), ctrl, engine="python")
-        # pptc's state order: plant (ξ, x1, x2), controller (α1^c, ϑ̂1, ϑ̂2, γ̂1, r), ∫u²
-        return loop.rhs(t, y_sf)
 
 
 if __name__ == "__main__":

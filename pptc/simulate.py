@@ -209,9 +209,8 @@ class ClosedLoop:
         return self.controller.evaluate(t, xc, self.plant.chain_state(t, xp))
 
     def _python_rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        xp, xc, _ = self.split(y)
-        sig = self.controller.evaluate(t, xc, self.plant.chain_state(t, xp))
-        dxp = self.plant.derivative(t, xp, sig.u)
+        sig = self.signals(t, y)
+        dxp = self.plant.derivative(t, y[: self.np_], sig.u)
         return np.concatenate([dxp, sig.derivative, sig.u * sig.u])
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:

@@ -81,10 +81,8 @@ def test_a_time_function_without_a_kernel_is_named():
 
 
 def _lambda_chain_controller():
-    chain = dataclasses.replace(build_controller("proposed", CFG).chain,
-                                regressors=(lambda xb, t: xb[:, :1] * 0.0, build_controller("proposed", CFG)
-                                            .chain.regressors[1]))
     ctrl = build_controller("proposed", CFG)
+    chain = dataclasses.replace(ctrl.chain, regressors=(lambda xb, t: xb[:, :1] * 0.0, ctrl.chain.regressors[1]))
     return pptc.PPTCController(chain, ctrl.design, ctrl.reference)
 
 
