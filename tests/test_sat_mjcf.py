@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -18,13 +17,11 @@ from sat_model import (
     SatelliteBatch,
     SatelliteParams,
     build_mjcf,
-    load_satellite_params,
     write_mjcf,
 )
 from sat_model.attitude import quat_to_dcm
+from tests.spacecraft import DEFAULT, DEFAULT_TOML
 
-DEFAULT_TOML = Path(__file__).resolve().parents[1] / "scenarios" / "configs" / "default_spacecraft.toml"
-DEFAULT = load_satellite_params(DEFAULT_TOML)
 RW = ReactionWheels.orthogonal(
     mass=4.0, spin_inertia=0.08, transverse_inertia=0.05, torque_limit=0.3, speed_limit=500.0, offset=0.4
 )

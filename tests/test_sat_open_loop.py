@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import typing
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,8 +18,7 @@ from scenarios.open_loop import (
     resolve_spacecraft,
 )
 from scenarios.registry import RunContext, get_scenario
-
-DEFAULT_TOML = Path(__file__).resolve().parents[1] / "scenarios" / "configs" / "default_spacecraft.toml"
+from tests.spacecraft import DEFAULT_TOML
 
 
 def test_registered_and_defaults():

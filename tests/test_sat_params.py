@@ -25,8 +25,7 @@ from sat_model import (
     StarTracker,
     load_satellite_params,
 )
-
-DEFAULT_TOML = Path(__file__).resolve().parents[1] / "scenarios" / "configs" / "default_spacecraft.toml"
+from tests.spacecraft import DEFAULT_TOML
 
 
 def _panel(**kw) -> Panel:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -16,19 +15,16 @@ from sat_model import (
     Hub,
     IdealTorque,
     PhysicsOptions,
-    ReactionWheels,
     Satellite,
     SatelliteBatch,
     SatelliteParams,
     Sensors,
     SimulationDiverged,
     StarTracker,
-    load_satellite_params,
 )
 from sat_model.attitude import mrp_to_dcm, quat_to_dcm, quat_to_mrp
+from tests.spacecraft import DEFAULT, pyramid_wheel_spacecraft
 
-DEFAULT_TOML = Path(__file__).resolve().parents[1] / "scenarios" / "configs" / "default_spacecraft.toml"
-DEFAULT = load_satellite_params(DEFAULT_TOML)
 RK4 = PhysicsOptions("RK4", 1e-3)
 
 
@@ -334,21 +330,8 @@ def test_positive_hinge_angle_is_right_handed_about_the_hinge_axis():
 # reaction wheels
 
 
-def _rw_params(speed_limit=1000.0) -> SatelliteParams:
-    rw = ReactionWheels.pyramid(
-        half_angle=0.9553166181245093,
-        mass=5.0,
-        spin_inertia=0.1,
-        transverse_inertia=0.06,
-        torque_limit=0.5,
-        speed_limit=speed_limit,
-        offset=0.3,
-    )
-    return SatelliteParams(hub=DEFAULT.hub, actuator=rw, panels=DEFAULT.panels)
-
-
 def test_reaction_wheels_conserve_momentum_and_produce_the_commanded_torque():
-    sat = Satellite(_rw_params(), options=RK4)
+    sat = Satellite(pyramid_wheel_spacecraft(), options=RK4)
     sat.reset(omega_BN_B=(0.01, -0.02, 0.005))
     H0 = sat.H_N
     tau = np.array([0.2, -0.1, 0.3])
@@ -364,7 +347,7 @@ def test_reaction_wheels_conserve_momentum_and_produce_the_commanded_torque():
 
 
 def test_wheel_torque_and_speed_limits():
-    sat = Satellite(_rw_params(speed_limit=50.0), options=RK4)
+    sat = Satellite(pyramid_wheel_spacecraft(speed_limit=50.0), options=RK4)
     sat.set_wheel_torque((1.0, -1.0, 0.2, 0.0))
     assert np.array_equal(sat.wheel_torque, [0.5, -0.5, 0.2, 0.0])
     sat.step(15000)  # 15 s: wheels 0, 1 would reach 75 rad/s without the limit
@@ -446,7 +429,7 @@ def test_batch_matches_single_satellites():
     copies = SatelliteBatch.copies(DEFAULT, 4)
     assert copies.n == 4 and copies.sigma_BN.shape == (4, 3)
     with pytest.raises(ValueError, match="share one layout"):
-        SatelliteBatch([DEFAULT, _rw_params()])
+        SatelliteBatch([DEFAULT, pyramid_wheel_spacecraft()])
     with pytest.raises(ValueError, match="n must be an integer >= 1, got 0"):
         SatelliteBatch.copies(DEFAULT, 0)
 

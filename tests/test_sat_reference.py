@@ -11,8 +11,6 @@ RK4, 1 ms.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -22,13 +20,11 @@ from sat_model import (
     IdealTorque,
     Panel,
     PhysicsOptions,
-    ReactionWheels,
     Satellite,
     SatelliteParams,
     load_satellite_params,
 )
-
-DEFAULT_TOML = Path(__file__).resolve().parents[1] / "scenarios" / "configs" / "default_spacecraft.toml"
+from tests.spacecraft import DEFAULT_TOML, pyramid_wheel_spacecraft
 
 
 def _tilde(a: np.ndarray) -> np.ndarray:
@@ -302,17 +298,7 @@ def test_asymmetric_tumbling_spacecraft_matches_reference():
 @pytest.mark.slow
 def test_reaction_wheel_spacecraft_matches_reference():
     """Pyramid wheels spun up by their motors from rest: wheel reaction torques match the reference."""
-    base = load_satellite_params(DEFAULT_TOML)
-    rw = ReactionWheels.pyramid(
-        half_angle=np.arccos(1 / np.sqrt(3)),
-        mass=5.0,
-        spin_inertia=0.1,
-        transverse_inertia=0.06,
-        torque_limit=0.5,
-        speed_limit=1000.0,
-        offset=0.3,
-    )
-    params = SatelliteParams(hub=base.hub, actuator=rw, panels=base.panels)
+    params = pyramid_wheel_spacecraft()
     u = np.array([0.3, -0.2, 0.1, 0.25])
     P = len(params.panels)
     t_eval = np.arange(0.0, 10.0 + 1e-9, 0.05)
