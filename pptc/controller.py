@@ -457,7 +457,7 @@ class PPTCController:
 
     def _evaluate(self, t: float, state: np.ndarray, x: np.ndarray, initialise: bool) -> ControllerSignals:
         """The law of Section 3.2: the chain's known functions here (user callables, vectorised over the m
-        chains), the law itself in the compiled kernel :func:`pptc._law.law` (the only implementation)."""
+        chains), the law itself in the compiled kernel :func:`pptc._law.law_into` (its only implementation)."""
         m, n = self.m, self.n
         chain = self.chain
         rho_p, drho_p, sigma1, sigma2, eps, y_d, dy_d = self._time_signals(t)
