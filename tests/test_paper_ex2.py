@@ -92,21 +92,25 @@ def independent_example2(t: float, y: list[float], p: Example2Config, init: bool
     return [dxi, dx1, dx2, dac1, dth1, dth2, dga1, dr, u * u], u, alpha1
 
 
-def _independent_run(t_final: float, t_eval: np.ndarray):
+def _independent_run(t_final: float, t_eval: np.ndarray, method: str = "DOP853", rtol: float = 1e-11,
+                     atol: float = 1e-13):
+    """The independent law integrated by solve_ivp: states (9, N), u (N,), ω1 = α^c_1 − α1 (N,)."""
     y0 = [*CFG.x0, 0.0, 0.0, 0.0, 0.0, CFG.r0, 0.0]
     _, _, a1 = independent_example2(0.0, y0, CFG, init=True)
     y0[3] = a1
-    sol = solve_ivp(lambda t, y: independent_example2(t, list(y), CFG)[0], (0.0, t_final), y0, method="DOP853",
-                    rtol=1e-11, atol=1e-13, t_eval=t_eval)
+    sol = solve_ivp(lambda t, y: independent_example2(t, list(y), CFG)[0], (0.0, t_final), y0, method=method,
+                    rtol=rtol, atol=atol, t_eval=t_eval)
     assert sol.success, sol.message
-    u = np.array([independent_example2(tk, list(yk), CFG)[1] for tk, yk in zip(sol.t, sol.y.T, strict=True)])
-    return sol.y, u
+    out = [independent_example2(tk, list(yk), CFG) for tk, yk in zip(sol.t, sol.y.T, strict=True)]
+    u = np.array([o[1] for o in out])
+    w1 = sol.y[3] - np.array([o[2] for o in out])
+    return sol.y, u, w1
 
 
 def test_independent_implementation_agrees_over_two_seconds():
     t_final = 2.0
     t_eval = np.linspace(0.0, t_final, 201)
-    y_ind, u_ind = _independent_run(t_final, t_eval)
+    y_ind, u_ind, _ = _independent_run(t_final, t_eval)
     res = pptc.simulate(Example2Plant(), build_controller("proposed", CFG), np.array(CFG.x0), t_eval,
                         solver=pptc.Adaptive(method="DOP853", rtol=1e-11, atol=1e-13))
     assert res.success, res.message
@@ -118,6 +122,29 @@ def test_independent_implementation_agrees_over_two_seconds():
     e_ind = y_ind[1] - 0.5 * (np.sin(t_eval) + np.sin(0.5 * t_eval))
     assert np.max(np.abs(res.e[:, 0] - e_ind) / res.rho) < 1e-6
     assert np.max(np.abs(res.u[:, 0] - u_ind)) < 1e-6 * np.max(np.abs(u_ind))
+
+
+@pytest.mark.slow
+def test_independent_implementation_agrees_over_twenty_seconds_and_w1_does_not_vanish_in_it_either():
+    """The whole horizon, chattering included, with the same solver on both sides (RK45, rtol 1e-8,
+    atol 1e-10; the independent loop takes about 15 s in Python). Measured: max |Δe|/ρ = 4.7e-6 (the
+    rounding of two implementations amplified by the chattering), ∫u² equal to 1.2e-7, max |ω1| on
+    [15, 20] 0.5676 on both. So claim (3) of the paper fails in a second implementation too."""
+    t_eval = np.linspace(0.0, 20.0, 20001)
+    y_ind, u_ind, w1_ind = _independent_run(20.0, t_eval, method="RK45", rtol=1e-8, atol=1e-10)
+    res = pptc.simulate(Example2Plant(), build_controller("proposed", CFG), np.array(CFG.x0), t_eval,
+                        solver=pptc.Adaptive(method="RK45", rtol=1e-8, atol=1e-10))
+    assert res.success, res.message
+    e_ind = y_ind[1] - 0.5 * (np.sin(t_eval) + np.sin(0.5 * t_eval))
+    assert np.max(np.abs(res.e[:, 0] - e_ind) / res.rho) < 1e-4
+    assert res.energy[-1, 0] == pytest.approx(y_ind[8, -1], rel=1e-5)
+    assert np.max(np.abs(res.u[:, 0])) == pytest.approx(np.max(np.abs(u_ind)), rel=1e-3)
+    w1 = res.omega[:, 0, 0]
+    late = t_eval >= 15.0
+    assert np.max(np.abs(w1[late])) == pytest.approx(np.max(np.abs(w1_ind[late])), rel=1e-3)
+    for lo, hi in ((CFG.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0)):
+        window = (t_eval >= lo) & (t_eval <= hi)
+        assert np.max(np.abs(w1_ind[window])) > 0.3, (lo, hi)  # ω1 stays O(0.5): not driven to zero
 
 
 # ------------------------------------------------------------------------------------------ config
