@@ -19,8 +19,8 @@
 * reference: :func:`pptc.simulate` with DOP853 at rtol 1e-10, atol 1e-12.
 
 Accuracy criterion: |e_fast(t) − e_ref(t)| ≤ 0.01 ρ(t) at every output time (1 ms grid). Timings are
-wall-clock on a shared machine: noisy; every fast-path figure is the best of ``--repeat`` runs, the
-straightforward one runs once (it takes about a minute).
+wall-clock on a shared machine: noisy; every figure, the straightforward one included, is the best of
+``--repeat`` runs (the straightforward solve takes 6-7 s, the whole script about a minute).
 
 Usage::
 
@@ -206,9 +206,15 @@ def main(argv=None) -> int:
     y0_sf = straightforward_initial_state(cfg.x0)
     assert abs(y0_sf[3] - y0_pptc[0]) <= 1e-12 * abs(y0_pptc[0]), (y0_sf[3], y0_pptc[0])
     # pptc's state order is the same: plant (ξ, x1, x2), controller (α1^c, ϑ̂1, ϑ̂2, γ̂1, r), ∫u²
-    d_pptc = pptc.ClosedLoop(Example2Plant(), ctrl, engine="python").rhs(0.7, y0_sf)
-    d_sf = straightforward_rhs(0.7, y0_sf)
-    assert np.allclose(d_sf, d_pptc, rtol=1e-12, atol=1e-14), (d_sf, d_pptc)  # the same equations
+    # The same equations: at the initial state and at random states with non-zero estimates, α^c and r,
+    # before and after T.
+    loop = pptc.ClosedLoop(Example2Plant(), ctrl, engine="python")
+    rng = np.random.default_rng(1)
+    points = [(0.7, y0_sf)] + [(t, y0_sf + rng.uniform(-0.2, 0.2, y0_sf.size) * [1, 1, 1, 1, 1, 1, 1, 5, 0])
+                               for t in rng.uniform(0.05, 15.0, 25)]
+    for t, y in points:
+        d_pptc, d_sf = loop.rhs(t, y), straightforward_rhs(t, y)
+        assert np.allclose(d_sf, d_pptc, rtol=1e-12, atol=1e-14), (t, y, d_sf, d_pptc)
 
     ref = None
     if not args.skip_reference:
@@ -216,7 +222,8 @@ def main(argv=None) -> int:
             data = np.load(args.reference_cache)
             ref = {k: data[k] for k in data.files}
             ref["energy"] = float(ref["energy"])
-            print(f"reference: loaded from {args.reference_cache}")
+            print(f"reference: loaded from {args.reference_cache} (an earlier run's; delete it after changing"
+                  " the law)")
         else:
             print("reference: pptc.simulate, DOP853 rtol=1e-10 atol=1e-12 ...", flush=True)
             ref = in_process(cfg, t_eval, pptc.Adaptive(method="DOP853", rtol=1e-10, atol=1e-12))
@@ -226,9 +233,11 @@ def main(argv=None) -> int:
                 np.savez(args.reference_cache, **{k: v for k, v in ref.items() if k != "engine"})
 
     print("straightforward: solve_ivp(RK45, rtol=1e-8) on the numpy right-hand side ...", flush=True)
-    slow = straightforward(cfg.x0, cfg.t_final, t_eval)
+    slows = [straightforward(cfg.x0, cfg.t_final, t_eval) for _ in range(max(1, args.repeat))]
+    slow = min(slows, key=lambda r: r["wall"])
     us = slow["wall"] / slow["n_rhs"] * 1e6
-    print(f"  {slow['n_rhs']} right-hand sides, {slow['wall']:.2f} s ({us:.1f} us each)")
+    walls = ", ".join(f"{r['wall']:.2f}" for r in slows)
+    print(f"  {slow['n_rhs']} right-hand sides, best {slow['wall']:.2f} s of {len(slows)} ({walls}; {us:.1f} us each)")
 
     fresh = [fresh_process() for _ in range(max(1, args.repeat))]
     best_fresh = min(fresh, key=lambda r: r["wall"])

@@ -139,6 +139,8 @@ def execute(scenario: Scenario, cfg, out: Path, *, seed: int, record: bool, spaw
     t_series = result.timeseries.get("t")
     summary.update(status=result.status, message=result.message, metrics=result.metrics, table=result.table,
                    sim_time_s=float(t_series[-1]) if t_series is not None and len(t_series) else None)
+    if result.claims:
+        summary["claims"] = result.claims
     write_summary(out, summary)
     if scenario.record is not None and record:
         rrd = out / "recording.rrd"

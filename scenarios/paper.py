@@ -145,6 +145,7 @@ def run_example1(cfg: Example1Config, ctx: RunContext) -> RunOutput:
             "u_0": float(res.u[0, 0]),
             "u_max": float(np.max(np.abs(res.u[:, 0]))),
             "energy": float(res.energy[-1, 0]) if res.success else None,
+            "paper_energy": PAPER_TABLE1_ENERGY.get(sb),  # the paper's Table 1 (None for a σ̄ it does not list)
             "theta_final": float(res.theta_hat[-1, 0, 0]),
             "theta_max": float(np.max(res.theta_hat[:, 0, 0])),
             "status": res.status,
@@ -161,12 +162,9 @@ def run_example1(cfg: Example1Config, ctx: RunContext) -> RunOutput:
     bad = [s for s in statuses if s[1] != "completed"]
     status = bad[0][1] if bad else "completed"
     message = "; ".join(f"sigma_bar={k}: {m}" for k, _, m in statuses)
-    metrics["T"] = cfg.T
-    metrics["paper_table1_energy"] = {f"{k:g}": v for k, v in PAPER_TABLE1_ENERGY.items()}
     comparison = _ex1_comparison(metrics, cfg)
-    metrics["comparison"] = comparison
     return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
-                     table=_ex1_table(metrics, cfg) + "\n" + comparison)
+                     table=_ex1_table(metrics, cfg) + "\n" + comparison, claims=comparison, extra={"T": cfg.T})
 
 
 def _ex1_table(metrics: dict, cfg: Example1Config) -> str:
@@ -262,7 +260,7 @@ def record_example1(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
             m = out.metrics.get(key, {})
             level = "info" if m.get("status") == "completed" else "error"
             rec.event(t[-1], f"sigma_bar={key}: run finished, status {m.get('status')}", level)
-        T = out.metrics.get("T")
+        T = out.extra.get("T")
         if T is not None:
             rec.event(T, f"prescribed time T = {T:g} s reached")
 

@@ -337,6 +337,8 @@ def _metrics(res: pptc.SimulationResult, cfg: Example2Config, paper_rho: np.ndar
         "max_e_after_T": _window_max(t, e, cfg.T, cfg.t_final),
         "max_e_15_20": _window_max(t, e, 15.0, 20.0),
         "max_w1_15_20": _window_max(t, w1, 15.0, 20.0),
+        "max_w1_before_T": _window_max(t, w1, 0.0, cfg.T),
+        "w1_T": float(w1[i_T[0]]) if i_T.size else None,
         "u_0": float(abs(u[0])),
         "u_max": float(np.max(np.abs(u))),
         "energy": float(res.energy[-1, 0]) if done else None,
@@ -348,11 +350,23 @@ def _metrics(res: pptc.SimulationResult, cfg: Example2Config, paper_rho: np.ndar
                            "x1": float(np.max(np.abs(res.plant_state[:, 1]))),
                            "x2": float(np.max(np.abs(res.plant_state[:, 2]))),
                            "r": float(np.max(np.abs(res.r))) if res.r.size else None},
+        **_gain_checks(res, cfg),
         "status": res.status,
         "message": res.message,
         "n_rhs": res.n_rhs,
         "engine": res.engine,
     }
+
+
+def _gain_checks(res: pptc.SimulationResult, cfg: Example2Config) -> dict:
+    """σ₁, σ₂ at 0, at T and at the end (the paper's Fig. 4(c) claim); empty for the baselines (no σ₁, σ₂)."""
+    s1, s2 = np.asarray(res.sigma1, dtype=float), np.asarray(res.sigma2, dtype=float)
+    i_T = np.flatnonzero(res.t == cfg.T)
+    if s1.size != res.t.size or not np.all(np.isfinite(s1)) or not i_T.size:
+        return {}
+    k = int(i_T[0])
+    return {"sigma1_0": float(s1[0]), "sigma2_0": float(s2[0]), "sigma1_T": float(s1[k]), "sigma2_T": float(s2[k]),
+            "sigma1_min_after_T": float(np.min(s1[k:])), "sigma2_final": float(s2[-1])}
 
 
 def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
@@ -389,13 +403,9 @@ def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
     bad = [s for s in statuses if s[1] != "completed"]
     status = bad[0][1] if bad else "completed"
     message = "; ".join(f"{n}: {m}" for n, _, m in statuses)
-    metrics["T"] = cfg.T
-    metrics["rho_T"] = cfg.rho_T
-    metrics["solver"] = {"method": cfg.solver.method, "rtol": cfg.solver.rtol, "atol": cfg.solver.atol,
-                         "dt": cfg.solver.dt}
-    metrics["comparison"] = comparison_paragraph(metrics, cfg)
+    claims = comparison_paragraph(metrics, cfg)  # T, rho_T and the solver are in summary.json "parameters"
     return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
-                     table=comparison_table(metrics, cfg) + "\n\n" + metrics["comparison"])
+                     table=comparison_table(metrics, cfg) + "\n\n" + claims, claims=claims, extra={"T": cfg.T})
 
 
 def comparison_table(metrics: dict, cfg: Example2Config) -> str:
@@ -452,6 +462,7 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
     if all(w is not None for w in ww):
         dec = all(a > b for a, b in itertools.pairwise(ww))
         text = ("(3) Paper: the filter error w1 is driven to a small region within T and converges to zero. Ours:"
+                f" max |w1| on [0, T] = {p['max_w1_before_T']:.3g}, |w1(T)| = {abs(p['w1_T']):.3g};"
                 " max |w1| on the same windows = " + ", ".join(f"{w:.2e}" for w in ww)
                 + f"; decreasing: {_yes(dec)}.")
         if d is not None and d.get("max_w1_15_20") is not None:
@@ -464,8 +475,12 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
         text += (" Claim reproduced: " + ("yes." if dec and smaller else
                                           "NO (w1 does not shrink under the proposed law within the horizon"
                                           + ("" if smaller else ", and it is larger than under the DSC baseline")
-                                          + "; our reading: once eps(t) is small the virtual control alpha1 is nearly"
-                                          " discontinuous and the filter output cannot follow it)."))
+                                          + "; our reading: with the paper's varsigma_omega = 1 the filter of alpha1"
+                                          " (bandwidth varsigma_omega*sigma1 + kappa1, about 150 rad/s after T) is"
+                                          " too slow for the loop, which settles into a fast oscillation that the"
+                                          " filter output cannot follow; a small eps(t) is not the cause, and with"
+                                          " varsigma_omega >= 5 the oscillation and most of w1 go away: see"
+                                          " docs/paper_ex2.md, Sensitivity)."))
         parts.append(text)
     if d is not None and d["status"] == "completed" and d["max_e_15_20"] is not None and p["max_e_15_20"]:
         parts.append(
@@ -482,8 +497,20 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
     parts.append(f"(6) Paper: the estimates remain bounded. Ours: max |estimate| = {p['estimates_max']:.3g},"
                  f" final (theta1, theta2, gamma1) = ({', '.join(f'{v:.3g}' for v in p['estimates_final'])}).")
     ms = p["max_abs_states"]
-    parts.append(f"(7) Paper: states, xi and r stay bounded. Ours: max |xi| = {ms['xi']:.3g}, |x1| = {ms['x1']:.3g},"
-                 f" |x2| = {ms['x2']:.3g}, r = {ms['r']:.3g}.")
+    text = (f"(7) Paper: states, xi and r stay bounded under both controllers. Ours: max |xi| = {ms['xi']:.3g},"
+            f" |x1| = {ms['x1']:.3g}, |x2| = {ms['x2']:.3g}, r = {ms['r']:.3g} (proposed)")
+    if d is not None and d["status"] == "completed":
+        md = d["max_abs_states"]
+        text += (f"; {md['xi']:.3g}, {md['x1']:.3g}, {md['x2']:.3g}, {md['r']:.3g} (dsc; it tracks y_d too, with"
+                 f" max |e| after T {d['max_e_after_T']:.2g})")
+    parts.append(text + ".")
+    if "sigma1_T" in p:
+        ok = (p["sigma1_0"] == p["sigma2_0"] == 1.0 and p["sigma1_T"] == p["sigma2_T"] == cfg.sigma_bar
+              and p["sigma1_min_after_T"] == cfg.sigma_bar and p["sigma2_final"] < p["sigma2_T"])
+        parts.append(f"(8) Paper: sigma1 and sigma2 start at 1 and reach sigma_bar within T; then sigma1 stays and"
+                     f" sigma2 vanishes. Ours: sigma1(0) = {p['sigma1_0']:g}, sigma2(0) = {p['sigma2_0']:g},"
+                     f" sigma1(T) = {p['sigma1_T']:g}, sigma2(T) = {p['sigma2_T']:g}, min sigma1 after T ="
+                     f" {p['sigma1_min_after_T']:g}, sigma2 at the end = {p['sigma2_final']:.3g}: {_yes(ok)}.")
     if p["max_e_15_20"] is None:
         return " ".join(parts)
     abl = []
@@ -500,7 +527,7 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
                    f" ({a['max_e_15_20'] / p['max_e_15_20']:.3g}x proposed), |u(0)| {a['u_0']:.3g}"
                    f" ({a['u_0'] / p['u_0']:.3g}x), max |u| {a['u_max']:.3g}, int u^2 {a['energy']:.4g}")
     if abl:
-        parts.append("(8) Ablations, against the proposed law (|e(T)| " f"{eT:.3g}, max |e| on [15,20] "
+        parts.append("Ablations, against the proposed law (|e(T)| " f"{eT:.3g}, max |e| on [15,20] "
                      f"{p['max_e_15_20']:.2e}, |u(0)| {p['u_0']:.3g}, max |u| {p['u_max']:.3g}, int u^2 "
                      f"{p['energy']:.4g}): " + "; ".join(abl) + ".")
     return " ".join(parts)
@@ -551,7 +578,7 @@ def record_example2(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
                 low = np.flatnonzero(margin < 0.05)
                 if low.size:
                     rec.event(t[low[0]], f"{name}: funnel margin below 5 %", "warn")
-        T = out.metrics.get("T")
+        T = out.extra.get("T")
         if T is not None:
             rec.event(T, f"prescribed time T = {T:g} s reached")
 

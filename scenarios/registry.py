@@ -51,8 +51,11 @@ class RunOutput:
 
     ``status`` is ``"completed"`` for a run that finished and met its funnel/targets; anything else
     (``"funnel_breached"``, ``"non_finite"``, ``"target_missed"``, ``"interrupted"``, ``"failed"``)
-    says why not. ``timeseries`` holds named arrays in SI units. ``table`` is the human-readable
-    results table printed at the end of a run.
+    says why not. ``metrics`` holds one entry per compared case (controller, σ̄, ...) where a scenario
+    compares several. ``timeseries`` holds named arrays in SI units. ``table`` is the human-readable
+    results table printed at the end of a run. ``claims`` is the claim-by-claim comparison with the
+    paper, computed from the metrics (summary.json ``claims``), for the paper scenarios. ``extra`` is
+    for the recording only (not written to summary.json).
     """
 
     status: str
@@ -60,6 +63,7 @@ class RunOutput:
     metrics: dict[str, Any]
     timeseries: dict[str, np.ndarray]
     table: str = ""
+    claims: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property

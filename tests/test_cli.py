@@ -50,7 +50,8 @@ def test_run_writes_a_complete_folder(ex1_folder):
     assert summary["parameters"]["sigma_bars"] == [20.0, 100.0]
     m = summary["metrics"]
     assert set(m["20"]) >= {"x_T", "max_ratio", "x_10", "u_0", "u_max", "energy", "theta_final"}
-    assert set(m) >= {"20", "100"} and "30" not in m
+    assert set(m) == {"20", "100"}  # one entry per sigma_bar; the claims paragraph beside them
+    assert "sigma_bar" in summary["claims"] and summary["claims"] in summary["table"]
     ts = np.load(out / "timeseries.npz")
     x = ts["20/x"]
     assert x[0] == 2.0 and ts["20/t"][-1] == 10.0
@@ -274,8 +275,9 @@ def test_the_engine_is_a_config_field_and_a_refusal_is_bad_input(tmp_path):
     p = run("run", "paper-ex2", "--controller", "proposed", "--set", "t_final=1.0", "--set",
             'solver.engine="python"', "--out", str(tmp_path / "py"), "--no-record", "--quiet")
     assert p.returncode == 0, p.stderr
-    m = json.loads((tmp_path / "py" / "summary.json").read_text())["metrics"]["proposed"]
-    assert m["engine"] == "python"
+    s = json.loads((tmp_path / "py" / "summary.json").read_text())
+    assert set(s["metrics"]) == {"proposed"} and "(1) Paper" in s["claims"]  # metrics keyed by controller only
+    assert s["metrics"]["proposed"]["engine"] == "python"
     # Example 1's plant has no numba kernels: forcing the compiled engine is refused before anything runs
     p = run("run", "paper-ex1", "--set", 'solver.engine="compiled"', "--out", str(tmp_path / "ex1"), "--quiet")
     assert p.returncode == 2 and "the plant has no numba @njit derivative_kernel" in p.stderr

@@ -83,6 +83,8 @@ def test_agrees_with_independent_implementation(ex1, sigma_bar):
 
 def test_table_and_comparison_sentence(ex1):
     assert "Example 1" in ex1.table and "1066" in ex1.table
-    c = ex1.metrics["comparison"]
+    c = ex1.claims
+    assert set(ex1.metrics) == {f"{sb:g}" for sb in SIGMA_BARS}  # one entry per sigma_bar, nothing else
+    assert ex1.metrics["20"]["paper_energy"] == 1066.0
     assert "decreasing in sigma_bar: yes" in c and "energy increasing in sigma_bar: yes" in c
     assert "do not agree" in c  # the paper's absolute energies are not reproduced, and we say so

@@ -197,7 +197,8 @@ def test_every_controller_runs_the_first_second():
     # the proposed law, by design: inside its funnel, |e(T)| within rho_T
     p = out.metrics["proposed"]
     assert p["max_ratio"] < 1 and abs(p["e_T"]) <= cfg.rho_T
-    assert "(1) Paper" in out.metrics["comparison"]
+    assert "(1) Paper" in out.claims
+    assert set(out.metrics) == set(cfg.controllers)  # keyed by controller name, nothing else
 
 
 def test_u0_is_the_papers_small_initial_effort():
@@ -220,11 +221,12 @@ def full():
     return run_example2(CFG, RunContext(quiet=True))
 
 
-# As measured (RK45 rtol 1e-6, atol 1e-8, 1 ms grid; docs/paper_ex2.md). Values set by the chattering
-# once ε(t) is small (max |u|, ∫u², errors and ω1 late in the run) get loose tolerances.
+# As measured (RK45 rtol 1e-6, atol 1e-8, 1 ms grid, the compiled engine for the proposed law and the
+# ablations; docs/paper_ex2.md). Values set by the loop's fast oscillation after T (max |u|, ∫u², errors
+# and ω1 late in the run) move by a few per cent with the solver and get loose tolerances.
 MEASURED_20S = {
-    "proposed": {"e_T": -3.5380e-04, "max_ratio": 0.4000, "max_e_after_T": 8.450e-04, "max_e_15_20": 7.501e-05,
-                 "max_w1_15_20": 0.5678, "u_0": 0.14397, "u_max": 60.743, "energy": 2615.11},
+    "proposed": {"e_T": -3.5380e-04, "max_ratio": 0.4000, "max_e_after_T": 8.451e-04, "max_e_15_20": 7.500e-05,
+                 "max_w1_15_20": 0.5574, "u_0": 0.14397, "u_max": 60.744, "energy": 2615.09},
     "dsc": {"e_T": -2.2711e-02, "max_ratio": 4.6804, "max_e_after_T": 9.361e-02, "max_e_15_20": 6.025e-02,
             "max_w1_15_20": 1.486e-02, "u_0": 13.8943, "u_max": 14.413, "energy": 27.367},
     "ppc-exp": {"e_T": -6.5807e-05, "max_ratio": 0.42765, "max_e_after_T": 4.385e-04, "max_e_15_20": 3.106e-04,
@@ -273,7 +275,7 @@ def test_full_run_matches_the_measured_table(full):
     assert d["max_e_15_20"] > 100 * p["max_e_15_20"]  # DSC: persistent tracking error
     assert d["u_0"] > 50 * p["u_0"]  # proposed: small initial control
     assert p["max_w1_15_20"] > d["max_w1_15_20"]  # NOT the paper's claim: ω1 does not vanish under the proposed law
-    text = full.metrics["comparison"]
+    text = full.claims
     assert "(3) Paper" in text and "(4) Paper" in text and "(5) Paper" in text
 
 
@@ -289,6 +291,39 @@ def test_every_controller_with_a_funnel_keeps_it_and_each_ingredient_matters(ful
     assert m["ablation-constant-leakage"]["max_e_15_20"] > 2 * p["max_e_15_20"]  # the vanishing leakage
     assert m["ablation-exp-funnel"]["u_0"] > 30 * p["u_0"]  # μ(t)'s zero initial slope
     assert m["ablation-constant-rate"]["u_0"] > 1e5 * p["u_0"]  # the rate function starting at 1
+
+
+def _proposed_metrics(**changes) -> dict:
+    cfg = dataclasses.replace(CFG, controllers=("proposed",), **changes)
+    return run_example2(cfg, RunContext(quiet=True)).metrics["proposed"]
+
+
+def test_the_w1_result_is_set_by_the_filter_gain_not_by_a_small_eps():
+    """docs/paper_ex2.md, Sensitivity (measured): with the paper's ς_ω = 1, max |ω1| on [15, 20] is 0.56 and
+    ∫u² 2615 (the loop oscillates fast); with ε(t) ≈ 1 throughout it is as large (0.52, ∫u² 4028), so a
+    small ε is not the cause; with ς_ω = 10 it is 0.0073 and ∫u² 26, the precision after T unchanged."""
+    paper = _proposed_metrics()
+    eps_one = _proposed_metrics(epsilon_rate=1e-3)
+    fast_filter = _proposed_metrics(varsigma_omega=10.0)
+    assert paper["max_w1_15_20"] > 0.3 and paper["energy"] > 1000
+    assert eps_one["max_w1_15_20"] > 0.3 and eps_one["energy"] > 1000
+    assert fast_filter["max_w1_15_20"] < 0.05 and fast_filter["energy"] < 100
+    for m in (paper, eps_one, fast_filter):  # the funnel and the precision at T hold in all three
+        assert m["max_ratio"] < 1 and abs(m["e_T"]) <= CFG.rho_T
+    assert fast_filter["max_e_15_20"] < 2 * paper["max_e_15_20"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k", [1.0, 3.0, 10.0, 30.0])
+def test_the_dsc_comparison_holds_for_every_baseline_gain_in_the_sweep(k):
+    """Claims (4) and (5) with our DSC gains k = (k, k): measured |u(0)| 0.49, 2.07, 13.9, 102 and max |e| on
+    [15, 20] 0.35, 0.15, 0.060, 0.023 (the proposed law: 0.144 and 7.5e-5). Lower gains cost less at t = 0
+    and more error late; none beats the proposed law on either (docs/paper_ex2.md)."""
+    cfg = dataclasses.replace(CFG, controllers=("dsc",), baseline=dataclasses.replace(CFG.baseline, k=(k, k)))
+    d = run_example2(cfg, RunContext(quiet=True)).metrics["dsc"]
+    assert d["status"] == "completed"
+    assert d["u_0"] > 3 * MEASURED_20S["proposed"]["u_0"]
+    assert d["max_e_15_20"] > 100 * MEASURED_20S["proposed"]["max_e_15_20"]
 
 
 def test_constant_rate_initial_control():
