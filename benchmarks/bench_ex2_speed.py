@@ -184,7 +184,8 @@ def compare(name: str, run: dict, ref: dict, rho: np.ndarray) -> float:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3, help="runs of each fast-path timing (best used)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each timing, the straightforward solve included (best used)")
     ap.add_argument("--reference-cache", type=Path, help="store/load the reference run here (.npz)")
     ap.add_argument("--skip-reference", action="store_true", help="timings only, no accuracy check")
     args = ap.parse_args(argv)

@@ -475,12 +475,11 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
         text += (" Claim reproduced: " + ("yes." if dec and smaller else
                                           "NO (w1 does not shrink under the proposed law within the horizon"
                                           + ("" if smaller else ", and it is larger than under the DSC baseline")
-                                          + "; our reading: with the paper's varsigma_omega = 1 the filter of alpha1"
-                                          " (bandwidth varsigma_omega*sigma1 + kappa1, about 150 rad/s after T) is"
-                                          " too slow for the loop, which settles into a fast oscillation that the"
-                                          " filter output cannot follow; a small eps(t) is not the cause, and with"
-                                          " varsigma_omega >= 5 the oscillation and most of w1 go away: see"
-                                          " docs/paper_ex2.md, Sensitivity)."))
+                                          + f"; this run's filter gain varsigma_omega = {cfg.varsigma_omega:g}."
+                                          " docs/paper_ex2.md, Sensitivity: with the paper's parameters the loop"
+                                          " oscillates fast after T and w1 is the size of alpha1's swing; the"
+                                          " filter gain decides whether it oscillates (varsigma_omega >= 5: it"
+                                          " hardly does); a small eps(t) is not necessary for it)."))
         parts.append(text)
     if d is not None and d["status"] == "completed" and d["max_e_15_20"] is not None and p["max_e_15_20"]:
         parts.append(
@@ -497,9 +496,10 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
     parts.append(f"(6) Paper: the estimates remain bounded. Ours: max |estimate| = {p['estimates_max']:.3g},"
                  f" final (theta1, theta2, gamma1) = ({', '.join(f'{v:.3g}' for v in p['estimates_final'])}).")
     ms = p["max_abs_states"]
-    text = (f"(7) Paper: states, xi and r stay bounded under both controllers. Ours: max |xi| = {ms['xi']:.3g},"
-            f" |x1| = {ms['x1']:.3g}, |x2| = {ms['x2']:.3g}, r = {ms['r']:.3g} (proposed)")
-    if d is not None and d["status"] == "completed":
+    dsc_ran = d is not None and d["status"] == "completed"
+    text = (f"(7) Paper: states, xi and r stay bounded{' under both controllers' if dsc_ran else ''}. Ours: max"
+            f" |xi| = {ms['xi']:.3g}, |x1| = {ms['x1']:.3g}, |x2| = {ms['x2']:.3g}, r = {ms['r']:.3g} (proposed)")
+    if dsc_ran:
         md = d["max_abs_states"]
         text += (f"; {md['xi']:.3g}, {md['x1']:.3g}, {md['x2']:.3g}, {md['r']:.3g} (dsc; it tracks y_d too, with"
                  f" max |e| after T {d['max_e_after_T']:.2g})")

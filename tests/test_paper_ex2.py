@@ -300,30 +300,36 @@ def _proposed_metrics(**changes) -> dict:
 
 def test_the_w1_result_is_set_by_the_filter_gain_not_by_a_small_eps():
     """docs/paper_ex2.md, Sensitivity (measured): with the paper's ς_ω = 1, max |ω1| on [15, 20] is 0.56 and
-    ∫u² 2615 (the loop oscillates fast); with ε(t) ≈ 1 throughout it is as large (0.52, ∫u² 4028), so a
-    small ε is not the cause; with ς_ω = 10 it is 0.0073 and ∫u² 26, the precision after T unchanged."""
+    ∫u² 2615 (the loop oscillates fast); with ε(t) ≈ 1 throughout (σ₂ ≈ σ̄ too) it is as large (0.52,
+    ∫u² 4028), so a small ε is not necessary, while the late error is ten times larger (7.2e-4); with
+    ς_ω = 5 and 10 it is 0.012 and 0.0073 and ∫u² 41 and 26, the precision after T unchanged."""
     paper = _proposed_metrics()
     eps_one = _proposed_metrics(epsilon_rate=1e-3)
-    fast_filter = _proposed_metrics(varsigma_omega=10.0)
+    filters = [_proposed_metrics(varsigma_omega=v) for v in (5.0, 10.0)]
     assert paper["max_w1_15_20"] > 0.3 and paper["energy"] > 1000
     assert eps_one["max_w1_15_20"] > 0.3 and eps_one["energy"] > 1000
-    assert fast_filter["max_w1_15_20"] < 0.05 and fast_filter["energy"] < 100
-    for m in (paper, eps_one, fast_filter):  # the funnel and the precision at T hold in all three
+    assert eps_one["max_e_15_20"] > 5 * paper["max_e_15_20"]  # the change took effect: no vanishing ε, σ₂
+    for m in filters:
+        assert m["max_w1_15_20"] < 0.05 and m["energy"] < 100
+        assert m["max_e_15_20"] < 2 * paper["max_e_15_20"]
+    for m in (paper, eps_one, *filters):  # the funnel and the precision at T hold in all of them
         assert m["max_ratio"] < 1 and abs(m["e_T"]) <= CFG.rho_T
-    assert fast_filter["max_e_15_20"] < 2 * paper["max_e_15_20"]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("k", [1.0, 3.0, 10.0, 30.0])
-def test_the_dsc_comparison_holds_for_every_baseline_gain_in_the_sweep(k):
-    """Claims (4) and (5) with our DSC gains k = (k, k): measured |u(0)| 0.49, 2.07, 13.9, 102 and max |e| on
-    [15, 20] 0.35, 0.15, 0.060, 0.023 (the proposed law: 0.144 and 7.5e-5). Lower gains cost less at t = 0
-    and more error late; none beats the proposed law on either (docs/paper_ex2.md)."""
+@pytest.mark.parametrize(("k", "u_0", "max_e_15_20"),
+                         [(1.0, 0.48943, 0.34934), (3.0, 2.0683, 0.14599), (10.0, 13.894, 0.060249),
+                          (30.0, 101.68, 0.022512)])
+def test_the_dsc_comparison_holds_for_every_baseline_gain_in_the_sweep(k, u_0, max_e_15_20):
+    """Claims (4) and (5) with our DSC gains k = (k, k), as measured (the proposed law: 0.144 and 7.5e-5).
+    Lower gains cost less at t = 0 and more error late; none in 1..30 beats the proposed law on either
+    (docs/paper_ex2.md; at k = 0.3, outside the sweep, the DSC's |u(0)| is lower, 0.126)."""
     cfg = dataclasses.replace(CFG, controllers=("dsc",), baseline=dataclasses.replace(CFG.baseline, k=(k, k)))
     d = run_example2(cfg, RunContext(quiet=True)).metrics["dsc"]
     assert d["status"] == "completed"
-    assert d["u_0"] > 3 * MEASURED_20S["proposed"]["u_0"]
-    assert d["max_e_15_20"] > 100 * MEASURED_20S["proposed"]["max_e_15_20"]
+    assert d["u_0"] == pytest.approx(u_0, rel=1e-4) and d["max_e_15_20"] == pytest.approx(max_e_15_20, rel=0.05)
+    assert d["u_0"] > MEASURED_20S["proposed"]["u_0"]  # claim (5) for this gain
+    assert d["max_e_15_20"] > 100 * MEASURED_20S["proposed"]["max_e_15_20"]  # claim (4) for this gain
 
 
 def test_constant_rate_initial_control():
