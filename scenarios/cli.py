@@ -142,7 +142,7 @@ def execute(scenario: Scenario, cfg, out: Path, *, seed: int, record: bool, spaw
     if result.claims:
         summary["claims"] = result.claims
     write_summary(out, summary)
-    if scenario.record is not None and record:
+    if scenario.record is not None and record and result.timeseries:  # nothing to record if stopped in setup
         rrd = out / "recording.rrd"
         result.extra.setdefault("scenario", scenario.name)
         try:

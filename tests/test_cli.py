@@ -239,7 +239,7 @@ def test_sigint_leaves_a_readable_folder(tmp_path):
         except (FileNotFoundError, json.JSONDecodeError):
             pass
         time.sleep(0.1)
-    time.sleep(1.5)
+    time.sleep(3.0)  # past the set-up (about 0.3 s; an interrupt there has its own test), well before t_final
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
@@ -267,8 +267,26 @@ def test_sigint_before_the_first_sample_is_still_a_clean_interrupt(tmp_path, mon
     scenario = get_scenario("slew")
     cfg = scenario.config_type()
     monkeypatch.setattr(slew.SatelliteBatch, "set_torque", interrupted)  # before the first sample is logged
-    summary = execute(scenario, cfg, tmp_path, seed=0, record=False, spawn=False, quiet=True)
+    summary = execute(scenario, cfg, tmp_path, seed=0, record=True, spawn=False, quiet=True)
     assert calls[0] == 1 and summary["status"] == "interrupted", summary["message"]
+
+
+def test_sigint_while_the_run_is_being_set_up_is_a_clean_interrupt(tmp_path, monkeypatch):
+    """Ctrl-C before the scenario has built its loop (the spacecraft model, say): exit status interrupted,
+    no timeseries and no recording, and the summary on disk says so (it used to crash the recorder)."""
+    from scenarios import slew
+    from scenarios.cli import execute
+    from scenarios.registry import get_scenario
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    scenario = get_scenario("slew")
+    monkeypatch.setattr(slew.SatelliteBatch, "__init__", interrupted)
+    summary = execute(scenario, scenario.config_type(), tmp_path, seed=0, record=True, spawn=False, quiet=True)
+    assert summary["status"] == "interrupted" and "recording" not in summary
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "interrupted"
+    assert not (tmp_path / "timeseries.npz").exists() and not (tmp_path / "recording.rrd").exists()
 
 
 def test_the_engine_is_a_config_field_and_a_refusal_is_bad_input(tmp_path):
