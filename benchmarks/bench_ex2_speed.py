@@ -189,6 +189,7 @@ def main(argv=None) -> int:
     ap.add_argument("--reference-cache", type=Path, help="store/load the reference run here (.npz)")
     ap.add_argument("--skip-reference", action="store_true", help="timings only, no accuracy check")
     args = ap.parse_args(argv)
+    repeat = max(1, args.repeat)
 
     import pptc
     from scenarios.paper import output_grid
@@ -234,24 +235,24 @@ def main(argv=None) -> int:
                 np.savez(args.reference_cache, **{k: v for k, v in ref.items() if k != "engine"})
 
     print("straightforward: solve_ivp(RK45, rtol=1e-8) on the numpy right-hand side ...", flush=True)
-    slows = [straightforward(cfg.x0, cfg.t_final, t_eval) for _ in range(max(1, args.repeat))]
+    slows = [straightforward(cfg.x0, cfg.t_final, t_eval) for _ in range(repeat)]
     slow = min(slows, key=lambda r: r["wall"])
     us = slow["wall"] / slow["n_rhs"] * 1e6
     walls = ", ".join(f"{r['wall']:.2f}" for r in slows)
     print(f"  {slow['n_rhs']} right-hand sides, best {slow['wall']:.2f} s of {len(slows)} ({walls}; {us:.1f} us each)")
 
-    fresh = [fresh_process() for _ in range(max(1, args.repeat))]
+    fresh = [fresh_process() for _ in range(repeat)]
     best_fresh = min(fresh, key=lambda r: r["wall"])
     for k, r in enumerate(fresh):
         print(f"fast path, fresh process {k + 1}: {r['wall']:.2f} s in all (imports {r['import']:.2f} s,"
               f" simulate {r['simulate']:.2f} s incl. loading the compiled code; {r['n_rhs']} right-hand sides)")
-    inproc = [in_process(cfg, t_eval, fast_solver) for _ in range(max(1, args.repeat))]
+    inproc = [in_process(cfg, t_eval, fast_solver) for _ in range(repeat)]
     best_in = min(inproc, key=lambda r: r["wall"])
     print(f"fast path, in process: best {best_in['wall']:.3f} s of {len(inproc)} ({best_in['n_rhs']} right-hand sides,"
           f" engine {best_in['engine']})")
-    command = min((whole_command() for _ in range(max(1, args.repeat))), key=lambda r: r["wall"])
+    command = min((whole_command() for _ in range(repeat)), key=lambda r: r["wall"])
     print(f"whole command `pptc run paper-ex2 --controller proposed --out DIR`: best {command['wall']:.2f} s"
-          f" of {max(1, args.repeat)} (run, metrics, files, recording)")
+          f" of {repeat} (run, metrics, files, recording)")
     with tempfile.TemporaryDirectory() as cache:
         cold = fresh_process({"NUMBA_CACHE_DIR": cache})
     print(f"fast path, cold cache (everything compiled): {cold['wall']:.2f} s in all"

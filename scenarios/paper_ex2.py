@@ -350,7 +350,7 @@ def _metrics(res: pptc.SimulationResult, cfg: Example2Config, paper_rho: np.ndar
                            "x1": float(np.max(np.abs(res.plant_state[:, 1]))),
                            "x2": float(np.max(np.abs(res.plant_state[:, 2]))),
                            "r": float(np.max(np.abs(res.r))) if res.r.size else None},
-        **_gain_checks(res, cfg),
+        **_gain_checks(res, i_T),
         "status": res.status,
         "message": res.message,
         "n_rhs": res.n_rhs,
@@ -358,10 +358,10 @@ def _metrics(res: pptc.SimulationResult, cfg: Example2Config, paper_rho: np.ndar
     }
 
 
-def _gain_checks(res: pptc.SimulationResult, cfg: Example2Config) -> dict:
-    """σ₁, σ₂ at 0, at T and at the end (the paper's Fig. 4(c) claim); empty for the baselines (no σ₁, σ₂)."""
+def _gain_checks(res: pptc.SimulationResult, i_T: np.ndarray) -> dict:
+    """σ₁, σ₂ at 0, at T (sample index ``i_T[0]``) and at the end (the paper's Fig. 4(c) claim); empty for
+    the baselines (their σ₁ is NaN)."""
     s1, s2 = np.asarray(res.sigma1, dtype=float), np.asarray(res.sigma2, dtype=float)
-    i_T = np.flatnonzero(res.t == cfg.T)
     if s1.size != res.t.size or not np.all(np.isfinite(s1)) or not i_T.size:
         return {}
     k = int(i_T[0])
