@@ -313,6 +313,11 @@ def _fields(design: pptc.PPTCDesign) -> dict:
 METRIC_KEYS = ("e_T", "max_ratio", "max_e_after_T", "max_e_15_20", "max_w1_15_20", "u_0", "u_max", "energy")
 
 
+def _windows(cfg: Example2Config) -> tuple[tuple[float, float], ...]:
+    """The windows after T in which the claims paragraph follows e and ω₁: [T, 5], [5, 10], [10, 15], [15, 20]."""
+    return ((cfg.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0))
+
+
 def _window_max(t: np.ndarray, v: np.ndarray, lo: float, hi: float) -> float | None:
     sel = (t >= lo - 1e-12) & (t <= hi + 1e-12)
     return float(np.max(np.abs(v[sel]))) if np.any(sel) and t[-1] >= hi - 1e-9 else None
@@ -326,9 +331,9 @@ def _metrics(res: pptc.SimulationResult, cfg: Example2Config, paper_rho: np.ndar
     done = res.success
     own_rho = res.rho if np.all(np.isfinite(res.rho)) else paper_rho[: t.size]
     windows = {f"max_e_{a:g}_{b:g}": _window_max(t, e, a, b)
-               for a, b in ((cfg.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0)) if b <= cfg.t_final}
+               for a, b in _windows(cfg) if b <= cfg.t_final}
     w_windows = {f"max_w1_{a:g}_{b:g}": _window_max(t, w1, a, b)
-                 for a, b in ((cfg.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0)) if b <= cfg.t_final}
+                 for a, b in _windows(cfg) if b <= cfg.t_final}
     est = np.concatenate([res.theta_hat[:, 0, :], res.gamma_hat[:, 0, :]], axis=1)
     return {
         "e_T": float(e[i_T[0]]) if i_T.size else None,
@@ -448,7 +453,7 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
     parts.append(f"(1) Paper: e(t) reaches the prescribed region within T and stays in the funnel. Ours: |e(T)| ="
                  f" {eT:.3g} {'<=' if eT <= cfg.rho_T else '>'} rho_T = {cfg.rho_T:g} ({_yes(eT <= cfg.rho_T)}),"
                  f" max |e|/rho = {p['max_ratio']:.3f} ({_yes(p['max_ratio'] < 1)}).")
-    wins = [p.get(f"max_e_{a:g}_{b:g}") for a, b in ((cfg.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0))]
+    wins = [p.get(f"max_e_{a:g}_{b:g}") for a, b in _windows(cfg)]
     if all(w is not None for w in wins):
         dec = all(a > b for a, b in itertools.pairwise(wins))
         parts.append(
@@ -457,7 +462,7 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
             + f"; decreasing window by window: {_yes(dec)}; the last window is {wins[-1] / cfg.rho_T:.1%} of rho_T."
             " A 20 s run cannot show a limit; it shows whether the error keeps shrinking."
         )
-    ww = [p.get(f"max_w1_{a:g}_{b:g}") for a, b in ((cfg.T, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 20.0))]
+    ww = [p.get(f"max_w1_{a:g}_{b:g}") for a, b in _windows(cfg)]
     d = metrics.get("dsc")
     if all(w is not None for w in ww):
         dec = all(a > b for a, b in itertools.pairwise(ww))
