@@ -5,7 +5,7 @@
   by ``scipy.integrate.solve_ivp(method="RK45", rtol=1e-8)`` (solve_ivp's default atol). It is a
   baseline, not pptc code; its trajectory is checked against the reference like the fast path's.
 * fast: exactly what ``pptc run paper-ex2 --controller proposed`` does -- :func:`pptc.simulate` with
-  the scenario's default solver (RK45, ``scenarios.paper_ex2.FAST_SOLVER``) and ``engine="auto"``,
+  the scenario's default solver (RK45, ``scenarios.paper.ex2.FAST_SOLVER``) and ``engine="auto"``,
   which compiles the loop (:mod:`pptc.compiled`: the law kernel every caller uses, the time-function
   kernel, the scenario's numba plant and chain functions, RK45 steps in compiled code). Timed three ways:
   - **fresh process**: a new Python process that imports pptc, builds the controller and simulates
@@ -125,8 +125,8 @@ _CHILD_CODE = """
 import time, numpy as np
 t0 = time.perf_counter()
 import pptc
-from scenarios.paper import output_grid
-from scenarios.paper_ex2 import Example2Config, Example2Plant, build_controller
+from scenarios.paper.ex1 import output_grid
+from scenarios.paper.ex2 import Example2Config, Example2Plant, build_controller
 cfg = Example2Config(controllers=("proposed",))
 t_eval = output_grid(cfg.t_final, cfg.output_dt, (cfg.T,))
 t1 = time.perf_counter()
@@ -161,7 +161,7 @@ def whole_command() -> dict:
 
 def in_process(cfg, t_eval, solver, engine="auto") -> dict:
     import pptc
-    from scenarios.paper_ex2 import Example2Plant, build_controller
+    from scenarios.paper.ex2 import Example2Plant, build_controller
 
     ctrl = build_controller("proposed", cfg)
     wall0 = time.perf_counter()
@@ -192,8 +192,8 @@ def main(argv=None) -> int:
     repeat = max(1, args.repeat)
 
     import pptc
-    from scenarios.paper import output_grid
-    from scenarios.paper_ex2 import Example2Config, Example2Plant, build_controller
+    from scenarios.paper.ex1 import output_grid
+    from scenarios.paper.ex2 import Example2Config, Example2Plant, build_controller
 
     cfg = Example2Config(controllers=("proposed",))
     t_eval = output_grid(cfg.t_final, cfg.output_dt, (cfg.T,))

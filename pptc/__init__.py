@@ -22,6 +22,7 @@ from pptc.functions import (
 )
 from pptc.reference import ConstantReference, FunctionReference, Reference
 from pptc.simulate import Adaptive, ClosedLoop, FixedStep, Plant, SimulationResult, simulate
+from pptc.status import Status
 
 __version__ = "0.1.0"
 
@@ -47,6 +48,7 @@ __all__ = [
     "Reference",
     "SimulationResult",
     "StateLayout",
+    "Status",
     "StrictFeedbackChain",
     "TimeFunction",
     "VanishingLeakage",

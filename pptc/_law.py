@@ -129,3 +129,22 @@ def law_into(rho_p, drho_p, sigma1, sigma2, eps, x, y_d, dy_d, state, phi_sq, ps
             # Lemma 1: ṙ = -c̄ r + Ῡ(x1) + d
             deriv[o_r + k] = -c_bar * state[o_r + k] + upsilon[k] + d
             decay[o_r + k] = c_bar
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def exp_euler_into(state, deriv, decay, dt):
+    """One exponential-Euler step of ẋ_c = b − a·x_c over dt, in place (a = ``decay``, b = deriv + a·x_c).
+
+    x_c ← x_c e^{−a dt} + b (1 − e^{−a dt})/a, with (1 − e^{−ah})/a computed without cancellation and
+    → dt as a → 0. The sampled-data step of every controller whose signals carry ``decay``
+    (:func:`pptc.sampled_step` and the compiled attitude loop call this kernel).
+    """
+    for j in range(state.size):
+        a = decay[j]
+        ah = a * dt
+        if ah > 1e-8:
+            phi = -math.expm1(-ah) / (a if a > 0 else 1.0)
+        else:
+            phi = dt * (1.0 - 0.5 * ah)
+        b = deriv[j] + a * state[j]
+        state[j] = state[j] * math.exp(-ah) + b * phi

@@ -84,6 +84,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pptc._dsc_law import A_SQ, ETA, G_LOWER, IOTA, K, N_GAIN_ROWS, SIGMA, TAU, dsc_law_into
+from pptc._law import row_sq_sums
 from pptc._validate import per_step, positive
 from pptc.chain import StrictFeedbackChain
 from pptc.controller import ControllerSignals, StateLayout, check_chain_inputs, check_controller_args
@@ -179,6 +181,18 @@ class AdaptiveDSC:
         )
         self._no_r = np.zeros(m)
         self._no_r.flags.writeable = False
+        self._zeros = np.zeros(m)  # Ῡ passed to the law without a dynamic signal (not read)
+        ds = chain.dynamic_signal
+        self._n_r = n_r
+        self._c_bar = float(ds.c_bar) if ds is not None else 0.0
+        self._d = float(ds.d) if ds is not None else 0.0
+        # The gains of the compiled law (rows: see pptc._dsc_law), each padded to n entries.
+        gains = np.zeros((N_GAIN_ROWS, n))
+        for row, vals in ((G_LOWER, self.g_lower), (K, self.k), (A_SQ, self.a2), (TAU, self.tau), (IOTA, self.iota),
+                          (SIGMA, self.sigma), (ETA, self.eta)):
+            gains[row, : len(vals)] = vals
+        gains.flags.writeable = False
+        self.gains = gains
 
     @property
     def funnel(self) -> TimeFunction | None:
@@ -232,114 +246,43 @@ class AdaptiveDSC:
         return self._evaluate(t, state, x, initialise=False)
 
     def _evaluate(self, t: float, state: np.ndarray, x: np.ndarray, initialise: bool) -> ControllerSignals:
-        # Lanes as in PPTCController._evaluate: floats for m = 1, (m,) arrays otherwise.
+        """The chain's known functions here (user callables, vectorised over the m chains), the law itself in the
+        compiled kernel :func:`pptc._dsc_law.dsc_law_into` (its only implementation)."""
         m, n = self.m, self.n
         chain, d = self.chain, self.design
-        alpha_c_blk, theta_blk, _, r_blk = self.layout.unpack(state)
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.shape != (m, n):
+            raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x.shape}")
+        if state.shape != (self.layout.size,):
+            raise ValueError(f"controller state must have shape ({self.layout.size},), got {state.shape}")
+        if not initialise and not (state.flags.writeable and state.flags.c_contiguous and state.dtype == float):
+            state = np.array(state, dtype=float)  # the kernel is compiled for writeable float arrays
+        _, _, _, r_blk = self.layout.unpack(state)
         r_arr = r_blk[:, 0] if r_blk.shape[1] else self._no_r
         y_d, dy_d = self.reference.evaluate(t)
-        phi_sq, psi = [], []
+        phi_sq = np.empty((m, n))
+        psi = np.empty((m, n))
         for i in range(n):
             xbar = x[:, : i + 1]
-            phi = np.asarray(chain.regressors[i](xbar, t), dtype=float)
-            phi_sq.append(np.sum(phi * phi, axis=1))  # φ_iᵀφ_i
-            psi.append(chain.psi_state[i](xbar, r_arr, t) + chain.psi_dynamic[i](xbar, r_arr, t))  # ψ̂_i1 + ψ̂_i2
+            phi = np.ascontiguousarray(chain.regressors[i](xbar, t), dtype=float)
+            row_sq_sums(phi, phi_sq, i)  # φ_iᵀφ_i
+            psi[:, i] = chain.psi_state[i](xbar, r_arr, t) + chain.psi_dynamic[i](xbar, r_arr, t)  # ψ̂_i1 + ψ̂_i2
         ds = chain.dynamic_signal
-        upsilon = ds.upsilon_bar(x[:, 0]) if ds is not None else None
-
-        scalar = m == 1
-        tanh = math.tanh if scalar else np.tanh
-        if scalar:
-            xv = x[0].tolist()
-            e = xv[0] - float(y_d[0])
-            ydot = float(dy_d[0])
-            xs = xv
-            ac = alpha_c_blk[0].tolist()
-            th = theta_blk[0].tolist()
-            r = float(r_arr[0])
-            phi_sq = [float(v[0]) for v in phi_sq]
-            psi = [float(v[0]) for v in psi]
-            upsilon = float(upsilon[0]) if upsilon is not None else None
-        else:
-            e = x[:, 0] - y_d
-            ydot = dy_d
-            xs = [x[:, i] for i in range(n)]
-            ac = [alpha_c_blk[:, j] for j in range(n - 1)]
-            th = [theta_blk[:, i] for i in range(n)]
-            r = r_arr
-
+        upsilon = np.asarray(ds.upsilon_bar(x[:, 0]), dtype=float) if ds is not None else self._zeros
         funnel = d.funnel
         if funnel is not None:
             rho, drho = float(funnel.value(t)), float(funnel.derivative(t))
-            z1 = e / rho  # normalised error e/ρ
-            lam = 1.0 / (1.0 - z1 * z1)
-            if scalar:  # s1 = atanh(e/ρ), Bechlioulis & Rovithakis (2008); NaN outside the funnel
-                s1 = 0.5 * math.log((1.0 + z1) / (1.0 - z1)) if abs(z1) < 1.0 else math.nan
-            else:
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    s1 = np.where(np.abs(z1) < 1.0, 0.5 * np.log((1.0 + z1) / (1.0 - z1)), np.nan)
-            kappa1 = lam / rho  # ṡ1 = κ1 (ẋ1 − ẏd − ρ̇ z1)
-            nu1 = -ydot - drho * z1
         else:
             rho = float(d.report_funnel.value(t)) if d.report_funnel is not None else math.nan
-            z1 = e
-            lam = 1.0 if scalar else np.ones(m)
-            s1 = e  # s1 = x1 − yd
-            kappa1 = 1.0
-            nu1 = -ydot
-
-        z, omega, alpha, varphi = [z1], [], [], []
-        d_ac, d_th, a_ac, a_th = [], [], [], []
-        s_prev = kappa_prev = None
-        u = None
-        for i in range(n):
-            if i == 0:
-                si, kappa, nu = s1, kappa1, nu1
-                Phi_sq = phi_sq[0] + psi[0] * psi[0]  # Φ1 = [φ1ᵀ, ψ̂11 + ψ̂12]ᵀ
-            else:
-                si = xs[i] - ac[i - 1]  # s_i = x_i − α^c_{i−1}
-                kappa = 1.0
-                nu = -d_ac[i - 1]  # ν_i = −α̇^c_{i−1}
-                ks = kappa_prev * s_prev
-                Phi_sq = ks * ks + phi_sq[i] + psi[i] * psi[i]  # Φ_i = [κ_{i−1}s_{i−1}, φ_iᵀ, ψ̂_i1 + ψ̂_i2]ᵀ
-                z.append(si)
-            ks_i = kappa * si
-            reg = ks_i * Phi_sq / (2.0 * self.a2[i])  # κ_i s_i Φ_iᵀΦ_i / (2 a_i²)
-            varphi.append(reg)
-            robust = nu * tanh(ks_i * nu / self.eta[i])  # ν_i tanh(κ_i s_i ν_i/η_i)
-            # α_i = −(k_i s_i + ϑ̂_i κ_i s_i Φ_iᵀΦ_i/(2a_i²) + ν_i tanh(κ_i s_i ν_i/η_i))/g̲_i
-            alpha_i = -(self.k[i] * si + th[i] * reg + robust) / self.g_lower[i]
-            d_th.append(self.iota[i] * (ks_i * reg - self.sigma[i] * th[i]))  # ϑ̂̇_i = ι_i(κ²s²ΦᵀΦ/(2a²) − σ_i ϑ̂_i)
-            a_th.append(self.iota[i] * self.sigma[i])
-            if i < n - 1:
-                if initialise:
-                    alpha_c_blk[:, i] = alpha_i  # α^c_i(0) = α_i(0)
-                    ac[i] = alpha_c_blk[0, i] if scalar else alpha_c_blk[:, i]
-                d_ac.append((alpha_i - ac[i]) / self.tau[i])  # τ_i α̇^c_i = α_i − α^c_i
-                a_ac.append(1.0 / self.tau[i])
-                omega.append(ac[i] - alpha_i)  # ω_i = α^c_i − α_i
-                alpha.append(alpha_i)
-            else:
-                u = alpha_i
-            s_prev, kappa_prev = si, kappa
-        d_r, a_r = [], []
-        if ds is not None:
-            d_r.append(-ds.c_bar * r + upsilon + ds.d)  # ṙ = −c̄ r + Ῡ(x1) + d (Jiang 1999)
-            a_r.append(ds.c_bar)
-
-        nan = math.nan
-        if scalar:
-            return ControllerSignals(
-                u=np.array([u]), derivative=np.array(d_ac + d_th + d_r), e=np.array([e]), rho=rho,
-                z=np.array([z]), omega=np.array([omega]).reshape(1, n - 1), alpha=np.array([alpha]).reshape(1, n - 1),
-                varphi=np.array([varphi]), lam=np.array([lam]), sigma1=nan, sigma2=self.sigma[0], epsilon=nan,
-                decay=np.array(a_ac + a_th + a_r, dtype=float),
-            )
-        deriv = self.layout.assemble(alpha_c=d_ac, theta_hat=d_th, gamma_hat=[], r=d_r)
-        decay = self.layout.assemble(alpha_c=a_ac, theta_hat=a_th, gamma_hat=[], r=a_r)
-        zeros = np.zeros((m, 0))
+            drho = 0.0
+        u, e, lam = np.empty(m), np.empty(m), np.empty(m)
+        deriv, decay = np.empty(state.size), np.empty(state.size)
+        z, varphi = np.empty((m, n)), np.empty((m, n))
+        omega, alpha = np.empty((m, n - 1)), np.empty((m, n - 1))
+        dsc_law_into(rho, drho, funnel is not None, x, np.array(y_d, dtype=float), np.array(dy_d, dtype=float), state,
+                     phi_sq, psi, upsilon, self.gains, self._n_r, self._c_bar, self._d, initialise, u, deriv, decay,
+                     e, z, omega, alpha, varphi, lam)
         return ControllerSignals(
-            u=u, derivative=deriv, e=e, rho=rho, z=np.stack([np.broadcast_to(v, (m,)) for v in z], axis=1),
-            omega=np.stack(omega, axis=1) if omega else zeros, alpha=np.stack(alpha, axis=1) if alpha else zeros,
-            varphi=np.stack(varphi, axis=1), lam=lam, sigma1=nan, sigma2=self.sigma[0], epsilon=nan, decay=decay,
+            u=u, derivative=deriv, e=e, rho=rho, z=z, omega=omega, alpha=alpha, varphi=varphi, lam=lam,
+            sigma1=math.nan, sigma2=self.sigma[0], epsilon=math.nan, decay=decay,
         )

@@ -28,7 +28,7 @@ Why templates
 The wiring calls the user's functions, so it has to be compiled for each set of them. numba cannot
 cache closures, and compiling the wiring takes seconds, longer than a whole Example 2 run. So each
 piece of wiring is a plain Python *template* whose free names (``PLANT_DERIVATIVE``, ``KNOWN``, ...)
-are bound by :func:`_instantiate` to the compiled parts, under a name that carries a hash of what
+are bound by :func:`instantiate` to the compiled parts, under a name that carries a hash of what
 was bound (see :func:`_identity`) and of the time stamps of pptc's kernel files. numba then caches
 every instantiation on disk like any module-level function; a new process loads it in milliseconds.
 An instance binding anything that cannot be identified this way (a numba function compiled without
@@ -54,7 +54,7 @@ from pptc.controller import PPTCController
 from pptc.functions import time_signal
 from pptc.reference import ConstantReference, FunctionReference
 
-__all__ = ["CHUNK_STEPS", "CompiledLoop", "KernelPlant", "RK45Dense", "compile_reason"]
+__all__ = ["CHUNK_STEPS", "CompiledLoop", "KernelPlant", "RK45Dense", "compile_reason", "instantiate", "sources_stamp"]
 
 # Accepted steps per call of the compiled RK45 stepper: control returns to Python between chunks for
 # progress reports and Ctrl-C (a chunk takes a few milliseconds).
@@ -148,32 +148,48 @@ def _identity(value) -> str | None:
             f"@{path}:{st.st_size}:{st.st_mtime_ns}({','.join(parts)})")
 
 
+def _stamp(path: str) -> str:
+    st = os.stat(path)
+    return f"{os.path.basename(path)}:{st.st_size}:{st.st_mtime_ns}"
+
+
 def _kernel_sources_stamp() -> str:
     """Size and time stamp of the pptc files whose kernels the templates inline (numba checks only this file)."""
     here = os.path.dirname(os.path.abspath(__file__))
-    parts = []
-    for name in ("_law.py", "functions.py"):
-        st = os.stat(os.path.join(here, name))
-        parts.append(f"{name}:{st.st_size}:{st.st_mtime_ns}")
-    return ",".join(parts)
+    return ",".join(_stamp(os.path.join(here, name)) for name in ("_law.py", "_dsc_law.py", "functions.py"))
 
 
 _KERNEL_SOURCES = _kernel_sources_stamp()
 
 
-def _instantiate(template, inline: bool = False, **bound):
+def sources_stamp(*modules) -> str:
+    """Size and time stamp of every ``.py`` file of these packages or modules (for :func:`instantiate`)."""
+    parts = []
+    for mod in modules:
+        path = getattr(mod, "__file__", None) or str(mod)
+        if os.path.basename(path) == "__init__.py":
+            folder = os.path.dirname(path)
+            parts += [_stamp(os.path.join(folder, f)) for f in sorted(os.listdir(folder)) if f.endswith(".py")]
+        else:
+            parts.append(_stamp(path))
+    return ",".join(parts)
+
+
+def instantiate(template, inline: bool = False, sources: str = "", **bound):
     """``template`` compiled with its free names bound to ``bound``, disk-cached under a hashed name.
 
-    The name hashes what was bound and the time stamps of pptc's kernel files, so that editing the law
-    or a time function, or a bound user function, makes a new instance instead of loading a stale one.
+    The name hashes what was bound, the time stamps of pptc's kernel files and ``sources`` (a
+    :func:`sources_stamp` of the files whose kernels the template inlines), so that editing the law, a
+    time function, a bound user function or one of those files makes a new instance instead of loading
+    a stale one (numba's own cache checks only the file of the function it caches).
     """
     idents = {name: _identity(v) for name, v in bound.items()}
     cacheable = all(v is not None for v in idents.values())
     if cacheable:
-        digest = hashlib.sha1(repr((_KERNEL_SOURCES, sorted(idents.items()))).encode()).hexdigest()[:16]
+        digest = hashlib.sha1(repr((_KERNEL_SOURCES, sources, sorted(idents.items()))).encode()).hexdigest()[:16]
         memo_key = (template.__qualname__, digest)
     else:  # the bound objects stay alive in the instance's globals, so their ids are not reused
-        memo_key = (template.__qualname__, tuple((k, id(v)) for k, v in sorted(bound.items())))
+        memo_key = (template.__qualname__, sources, tuple((k, id(v)) for k, v in sorted(bound.items())))
         digest = f"nocache{len(_INSTANCES)}"
     inst = _INSTANCES.get(memo_key)
     if inst is None:
@@ -189,6 +205,8 @@ def _instantiate(template, inline: bool = False, **bound):
             inst._pptc_uncacheable = True
         _INSTANCES[memo_key] = inst
     return inst
+
+
 
 
 # ------------------------------------------------------------------ templates (free names are bound above)
@@ -497,37 +515,32 @@ class CompiledLoop:
         reason = compile_reason(plant, controller)
         if reason is not None:
             raise TypeError(f"this closed loop cannot be compiled: {reason}")
-        chain, ref, d = controller.chain, controller.reference, controller.design
+        chain, ref = controller.chain, controller.reference
         ds = chain.dynamic_signal
         if isinstance(ref, ConstantReference):
-            ref_k = _instantiate(_constant_reference_t, VALUES=tuple(float(v) for v in ref.values))
+            ref_k = instantiate(_constant_reference_t, VALUES=tuple(float(v) for v in ref.values))
         else:
-            ref_k = _instantiate(_function_reference_t, Y_D=ref.y_d, DY_D=ref.dy_d)
+            ref_k = instantiate(_function_reference_t, Y_D=ref.y_d, DY_D=ref.dy_d)
         known = _no_known
         for i in range(chain.order):
-            known = _instantiate(_known_step_t, inline=True, PREV=known, STEP=i, PHI=chain.regressors[i],
+            known = instantiate(_known_step_t, inline=True, PREV=known, STEP=i, PHI=chain.regressors[i],
                                  PSI_STATE=chain.psi_state[i], PSI_DYNAMIC=chain.psi_dynamic[i])
         m, n, n_r = controller.m, controller.n, controller._n_r
         upsilon = ds.upsilon_bar if ds is not None else _zero_upsilon
-        ctrl_k = _instantiate(_controller_t, inline=True, KNOWN=known, UPSILON=upsilon, REF=ref_k, M=m, N=n, N_R=n_r,
+        ctrl_k = instantiate(_controller_t, inline=True, KNOWN=known, UPSILON=upsilon, REF=ref_k, M=m, N=n, N_R=n_r,
                               O_R=controller._r_slice.start)
         sizes = dict(N_PLANT=int(plant.state_size), N_CTRL=controller.layout.size, M=m)
-        ws_k = _instantiate(_workspace_t, M=m, N=n, N_CTRL=sizes["N_CTRL"])
-        loop_k = _instantiate(_loop_t, N=n, PLANT_DERIVATIVE=plant.derivative_kernel,
+        ws_k = instantiate(_workspace_t, M=m, N=n, N_CTRL=sizes["N_CTRL"])
+        loop_k = instantiate(_loop_t, N=n, PLANT_DERIVATIVE=plant.derivative_kernel,
                               CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k, **sizes)
-        self.rhs_kernel = _instantiate(_rhs_t, LOOP=loop_k, WORKSPACE=ws_k)
-        ratio_k = _instantiate(_max_ratio_t, CHAIN_STATE=plant.chain_state_kernel, REF=ref_k,
+        self.rhs_kernel = instantiate(_rhs_t, LOOP=loop_k, WORKSPACE=ws_k)
+        ratio_k = instantiate(_max_ratio_t, CHAIN_STATE=plant.chain_state_kernel, REF=ref_k,
                                N_PLANT=sizes["N_PLANT"])
-        self.rk45_kernel = _instantiate(_rk45_t, LOOP=loop_k, WORKSPACE=ws_k, RATIO=ratio_k)
-        self.signals_kernel = _instantiate(_signals_t, CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k,
+        self.rk45_kernel = instantiate(_rk45_t, LOOP=loop_k, WORKSPACE=ws_k, RATIO=ratio_k)
+        self.signals_kernel = instantiate(_signals_t, CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k,
                                            WORKSPACE=ws_k, N=n, **sizes)
-        specs = [getattr(d, name).spec for name in ("funnel", "rate", "leakage", "epsilon")]
-        self.args = (
-            np.array([k for k, _ in specs], dtype=np.int64),
-            np.stack([p for _, p in specs]),
-            controller._gains.copy(),
-            np.array([controller.scale, controller._c_bar, controller._d]),
-        )
+        law = controller.law_arguments()
+        self.args = (law.kinds, law.specs, law.gains, np.array([law.scale, law.c_bar, law.d]))
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         return self.rhs_kernel(float(t), y, *self.args)

@@ -37,7 +37,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pptc._law import G_LOWER, IOTA_GAMMA, IOTA_THETA, VARSIGMA_OMEGA, VARSIGMA_Z, law, row_sq_sums
+from pptc._law import G_LOWER, IOTA_GAMMA, IOTA_THETA, VARSIGMA_OMEGA, VARSIGMA_Z, exp_euler_into, law, row_sq_sums
 from pptc._validate import per_step, positive
 from pptc.chain import StrictFeedbackChain
 from pptc.functions import (
@@ -53,7 +53,7 @@ from pptc.reference import Reference
 _EXAMPLE2_EPSILON = ExponentialEpsilon(rate=0.3)  # ε(t) = exp(−0.3 t), the paper's Example 2
 _TIME_CACHE_SIZE = 4  # distinct times memoised by PPTCController._time_signals (besides the prefetched ones)
 
-__all__ = ["ControllerSignals", "PPTCController", "PPTCDesign", "StateLayout", "sampled_step"]
+__all__ = ["ControllerSignals", "LawArguments", "PPTCController", "PPTCDesign", "StateLayout", "sampled_step"]
 
 
 def _gain(name: str, value):
@@ -228,6 +228,19 @@ class ControllerSignals(NamedTuple):
     decay: np.ndarray  # (layout.size,) a ≥ 0 with derivative = b − a·state (the linear part of each law)
 
 
+class LawArguments(NamedTuple):
+    """What the compiled law (:func:`pptc._law.law_into`) needs besides the time, the states and the chain's
+    known functions: the design's time functions as kernel specs and the gains (see :meth:`PPTCController.law_arguments`)."""
+
+    kinds: np.ndarray  # (4,) int64: kinds of ρ, σ₁, σ₂, ε for pptc.functions.time_signal
+    specs: np.ndarray  # (4, SPEC_SIZE) their parameters
+    gains: np.ndarray  # (5, n) the rows of pptc._law (g̲ with the last entry × s, ς_z, ς_ω, ι_ϑ, ι_γ)
+    scale: float  # s, the state scale
+    n_r: int  # 1 with a dynamic signal, else 0
+    c_bar: float  # c̄ of the dynamic signal (0 without one)
+    d: float  # d of the dynamic signal (0 without one)
+
+
 def check_controller_args(chain, design, design_type: type, reference, n_chains) -> int:
     """Type checks shared by the chain controllers' constructors; returns n_chains as an int."""
     if not isinstance(chain, StrictFeedbackChain):
@@ -285,12 +298,10 @@ def sampled_step(controller, t: float, state: np.ndarray, x: np.ndarray, dt: flo
     :meth:`PPTCController.advance` and for the baselines in sampled-data loops.
     """
     sig = controller.evaluate(t, state, x)
-    a = sig.decay
-    ah = a * dt
-    # (1 − e^{−ah})/a without cancellation; → dt as a → 0
-    phi = np.where(ah > 1e-8, -np.expm1(-ah) / np.where(a > 0, a, 1.0), dt * (1.0 - 0.5 * ah))
-    b = sig.derivative + a * state
-    return state * np.exp(-ah) + b * phi, sig
+    new = np.array(state, dtype=float)  # a copy: the caller's state is not changed
+    exp_euler_into(new, np.ascontiguousarray(sig.derivative, dtype=float), np.ascontiguousarray(sig.decay, dtype=float),
+                   float(dt))
+    return new, sig
 
 
 class PPTCController:
@@ -337,6 +348,7 @@ class PPTCController:
         for row, vals in ((G_LOWER, self.g_lower), (VARSIGMA_Z, self.varsigma_z), (VARSIGMA_OMEGA, self.varsigma_omega),
                           (IOTA_THETA, self.iota_theta), (IOTA_GAMMA, self.iota_gamma)):
             gains[row, : len(vals)] = vals
+        gains.flags.writeable = False
         self._gains = gains
         self._n_r = n_r
         self._c_bar = float(chain.dynamic_signal.c_bar) if n_r else 0.0
@@ -347,6 +359,23 @@ class PPTCController:
         self._zeros = np.zeros(m)  # Ῡ passed to the law without a dynamic signal (not read)
         self._time_cache: dict = {}
         self._prefetched: dict = {}
+
+    def law_arguments(self) -> LawArguments:
+        """The design and gains in the form the compiled law takes (a TypeError names a time function without a
+        compiled kernel)."""
+        specs = []
+        for name in ("funnel", "rate", "leakage", "epsilon"):
+            spec = getattr(getattr(self.design, name), "spec", None)
+            if spec is None:
+                raise TypeError(f"design.{name} ({type(getattr(self.design, name)).__name__}) has no compiled kernel "
+                                "(spec)")
+            specs.append(spec)
+        kinds = np.array([k for k, _ in specs], dtype=np.int64)
+        P = np.stack([p for _, p in specs])
+        for a in (kinds, P):
+            a.flags.writeable = False
+        return LawArguments(kinds=kinds, specs=P, gains=self._gains, scale=float(self.scale), n_r=self._n_r,
+                            c_bar=self._c_bar, d=self._d)
 
     # ------------------------------------------------------------------ checks and initial state
     def funnel_ratio(self, t: float, x: np.ndarray) -> np.ndarray:

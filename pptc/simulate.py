@@ -30,6 +30,7 @@ from numba.core.errors import NumbaError
 from scipy import integrate
 
 from pptc._validate import positive
+from pptc.status import Status
 from pptc.compiled import (
     BREACHED,
     FINISHED,
@@ -107,7 +108,7 @@ class SimulationResult:
     sigma1, sigma2, epsilon : (N,) σ₁(t), σ₂(t), ε(t)
     energy : (N, m) ∫₀ᵗ u² ds, integrated with the loop
     success : bool, status : str, message : str
-        status is "completed", "funnel_breached", "non_finite", "solver_failed" or "interrupted".
+        status is a :class:`pptc.Status`: completed, funnel_breached, non_finite, solver_failed or interrupted.
     t_stop : float, time at which the run stopped (t_eval[-1] when completed)
     n_rhs : int, number of closed-loop right-hand-side evaluations
     engine : str, "compiled" or "python": how the right-hand side was evaluated
@@ -131,7 +132,7 @@ class SimulationResult:
     epsilon: np.ndarray
     energy: np.ndarray
     success: bool
-    status: str
+    status: Status
     message: str
     t_stop: float
     n_rhs: int
@@ -283,17 +284,17 @@ def _rk_stage_times(ode, nodes: np.ndarray) -> np.ndarray:
 def _breach_status(loop: ClosedLoop, t_b: float, y_b) -> tuple[str, str]:
     ratio = loop.breach(t_b, y_b) if np.all(np.isfinite(y_b)) else np.full(loop.m, np.nan)
     k = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
-    return "funnel_breached", f"funnel breached at t = {t_b:.9g} s: |z1| = |e|/rho reached 1 (chain {k})"
+    return Status.FUNNEL_BREACHED, f"funnel breached at t = {t_b:.9g} s: |z1| = |e|/rho reached 1 (chain {k})"
 
 
 def _solver_failed(loop: ClosedLoop, t: float, y: np.ndarray, msg: str) -> tuple[str, str, float]:
     """Status of a solver that gave up at (t, y): a breach when |z1| had met the barrier, else solver_failed."""
-    status, message = "solver_failed", f"solver failed at t = {t:.9g} s: {msg}"
+    status, message = Status.SOLVER_FAILED, f"solver failed at t = {t:.9g} s: {msg}"
     ratios = loop.breach(t, y) if np.all(np.isfinite(y)) else np.zeros(loop.m)
     ratio, k = float(np.max(ratios)), int(np.argmax(ratios))
     if ratio > BARRIER_LIMIT:
         # The barrier gain λ = 1/(1 − z1²) grew without bound: the error met the funnel.
-        status = "funnel_breached"
+        status = Status.FUNNEL_BREACHED
         message = (f"funnel breached at t = {t:.9g} s: |z1| = |e|/rho = {ratio:.6f} reached the"
                    f" barrier (chain {k}) and the solver could not continue ({msg})")
     return status, message, t
@@ -336,7 +337,7 @@ def _compiled_rk45(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states
             if progress is not None:
                 progress(t)
             if code == FINISHED:
-                return "completed", "", t_end
+                return Status.COMPLETED, "", t_end
         elif code == BREACHED:
             last_good[:] = [t_old, y_old.copy()]
             return _stop_at_breach(loop, RK45Dense(t_old, t, y_old, Q), t_old, t, t_eval, i_next, times, states)
@@ -412,7 +413,7 @@ def simulate(
 
     times: list[float] = [float(t_eval[0])]
     states: list[np.ndarray] = [y0.copy()]
-    status, message, t_stop = "completed", "", float(t_eval[-1])
+    status, message, t_stop = Status.COMPLETED, "", float(t_eval[-1])
     last_good = [float(t_eval[0]), y0]  # the latest accepted state, kept when a run stops between samples
 
     try:
@@ -482,16 +483,16 @@ def simulate(
     except StopIteration:
         pass
     except NonFiniteError as exc:
-        status, message, t_stop = "non_finite", str(exc), exc.t
+        status, message, t_stop = Status.NON_FINITE, str(exc), exc.t
         ratios = loop.breach(last_good[0], last_good[1])
         if np.max(ratios) > BARRIER_LIMIT:
-            status = "funnel_breached"
+            status = Status.FUNNEL_BREACHED
             message = (f"funnel breached: |z1| = {np.max(ratios):.6f} (chain {int(np.argmax(ratios))}) at"
                        f" t = {last_good[0]:.9g} s, then {exc}")
     except KeyboardInterrupt:
-        status, message, t_stop = "interrupted", f"interrupted by the user at t = {times[-1]:.9g} s", times[-1]
+        status, message, t_stop = Status.INTERRUPTED, f"interrupted by the user at t = {times[-1]:.9g} s", times[-1]
 
-    if status != "completed" and last_good[0] > times[-1]:
+    if status != Status.COMPLETED and last_good[0] > times[-1]:
         times.append(last_good[0])
         states.append(np.array(last_good[1]))
     return _collect(loop, np.array(times), np.array(states), status, message, t_stop)
@@ -514,7 +515,7 @@ def _collect(loop: ClosedLoop, t: np.ndarray, Y: np.ndarray, status: str, messag
             alpha=np.array([s.alpha for s in rows]), sigma1=np.array([s.sigma1 for s in rows]),
             sigma2=np.array([s.sigma2 for s in rows]), epsilon=np.array([s.epsilon for s in rows]),
         )
-    if status == "completed":
+    if status == Status.COMPLETED:
         # a controller without a funnel (the conventional DSC: ``funnel`` is None) has none to keep
         kept = ", funnel kept" if getattr(ctrl, "funnel", ctrl) is not None else ""
         message = f"completed: t = {t[-1]:.9g} s reached{kept}"
@@ -536,7 +537,7 @@ def _collect(loop: ClosedLoop, t: np.ndarray, Y: np.ndarray, status: str, messag
         sigma2=sig["sigma2"],
         epsilon=sig["epsilon"],
         energy=Y[:, loop.np_ + loop.nc :],
-        success=status == "completed",
+        success=status == Status.COMPLETED,
         status=status,
         message=message,
         t_stop=float(t_stop),

@@ -17,8 +17,9 @@ All numbers are SI: kg, m, kg m², N m/rad, N m s/rad, rad, rad/s, N m, s.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -440,6 +441,27 @@ class SatelliteParams:
         return self.hub.mass + sum(p.mass for p in self.panels) + sum(w.mass for w in self.wheels)
 
     @property
+    def locked_inertia_B(self) -> np.ndarray:
+        """Inertia of the whole spacecraft with the panels locked at zero angle (and the wheels locked), about
+        the system centre of mass, B axes, kg m²."""
+        bodies = [(self.hub.mass, np.zeros(3), np.asarray(self.hub.inertia_B, dtype=float))]
+        for p in self.panels:
+            r = np.asarray(p.hinge_point_B) + p.cm_distance * np.asarray(p.cm_direction_B)
+            R = p.dcm_BS
+            bodies.append((p.mass, r, R @ np.asarray(p.inertia_S, dtype=float) @ R.T))
+        for w in self.wheels:
+            a = np.asarray(w.spin_axis_B, dtype=float)
+            I = w.transverse_inertia * (np.eye(3) - np.outer(a, a)) + w.spin_inertia * np.outer(a, a)
+            bodies.append((w.mass, np.asarray(w.position_B, dtype=float), I))
+        M = sum(m for m, _, _ in bodies)
+        rc = sum(m * r for m, r, _ in bodies) / M
+        J = np.zeros((3, 3))
+        for m, r, I in bodies:
+            d = r - rc
+            J += I + m * ((d @ d) * np.eye(3) - np.outer(d, d))
+        return J
+
+    @property
     def layout(self) -> tuple[str, int, int]:
         """(actuator kind, panel count, wheel count): satellites in one batch must share it."""
         kind = "reaction_wheels" if self.wheels else "ideal_torque"
@@ -461,8 +483,13 @@ class SatelliteParams:
 # ----------------------------------------------------------------------------------------------------------
 
 
-def load_satellite_params(path: str | Path) -> SatelliteParams:
-    """Read a spacecraft TOML file; errors name the file, the table and the offending key/value."""
+def load_satellite_params(path: str | Path, overrides: Sequence[str] = ()) -> SatelliteParams:
+    """Read a spacecraft TOML file; errors name the file, the table and the offending key/value.
+
+    ``overrides`` replace keys of the file before it is validated, each ``"table.key = TOML value"``
+    (``"actuator.torque_limit = [20.0, 20.0, 20.0]"``, ``"sensors.gyro.noise_std = 1e-5"``; a panel is
+    ``panels[i]``: ``"panels[0].stiffness = 5000.0"``); an error names the override.
+    """
     path = Path(path)
     try:
         with path.open("rb") as fh:
@@ -471,7 +498,43 @@ def load_satellite_params(path: str | Path) -> SatelliteParams:
         raise FileNotFoundError(f"spacecraft file not found: {str(path)!r}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    for i, item in enumerate(overrides):
+        where = f"spacecraft override [{i}] {item!r}"
+        _apply_override(data, item, where)
+        try:
+            _from_mapping(data, f"{path} with {where}")
+        except (TypeError, ValueError) as exc:
+            raise ValueError(str(exc)) from None
     return _from_mapping(data, str(path))
+
+
+def _apply_override(data: dict[str, Any], item: str, where: str) -> None:
+    """Set one ``table.key = value`` in the parsed file (tables are created where the file has none)."""
+    if not isinstance(item, str) or "=" not in item:
+        raise ValueError(f"{where}: expected 'table.key = TOML value'")
+    key, text = (part.strip() for part in item.split("=", 1))
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        raise ValueError(f"{where}: the value {text!r} is not valid TOML (strings need quotes)") from None
+    parts = key.split(".")
+    if not key or not all(parts):
+        raise ValueError(f"{where}: {key!r} is not a dotted key path")
+    node: Any = data
+    for part in parts[:-1]:
+        m = re.fullmatch(r"([A-Za-z_]\w*)\[(\d+)\]", part)
+        if m:
+            seq = node.get(m.group(1)) if isinstance(node, dict) else None
+            k = int(m.group(2))
+            if not isinstance(seq, list) or k >= len(seq):
+                n = len(seq) if isinstance(seq, list) else 0
+                raise ValueError(f"{where}: {m.group(1)}[{k}] does not exist (the file has {n})")
+            node = seq[k]
+        else:
+            node = node.setdefault(part, {}) if isinstance(node, dict) else None
+        if not isinstance(node, dict):
+            raise ValueError(f"{where}: {part!r} is not a table")
+    node[parts[-1]] = value
 
 
 def _table(data: Any, where: str, allowed: set[str], required: set[str]) -> dict[str, Any]:

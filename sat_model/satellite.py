@@ -29,20 +29,59 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
-from sat_model.attitude import mrp_to_quat, quat_multiply, quat_to_dcm, quat_to_mrp, rotation_vector_to_quat
+from sat_model.actuators import applied_torque_into, apply_into, command_into
+from sat_model.attitude import mrp_to_quat, quat_to_dcm, quat_to_mrp
 from sat_model.mjcf import PhysicsOptions, build_mjcf, prefix
 from sat_model.params import SatelliteParams
+from sat_model.sensors import SensorNoise, sense_into
 
-__all__ = ["Satellite", "SatelliteBatch", "SensorReadings", "SimulationDiverged"]
+__all__ = ["BatchArrays", "Satellite", "SatelliteBatch", "SensorReadings", "SimulationDiverged", "read_state_into"]
 
 
 class SimulationDiverged(RuntimeError):
     """MuJoCo reported a non-finite or huge state or acceleration (it would silently reset)."""
+
+
+class BatchArrays(NamedTuple):
+    """What compiled code needs to read and drive a :class:`SatelliteBatch` (see :meth:`SatelliteBatch.arrays`).
+
+    MuJoCo's arrays are live views of ``mjData``: writing ``qfrc_applied``/``ctrl`` drives the next
+    ``mj_step``. Index arrays are (N, ·) int64 addresses into ``qpos``/``qvel``/``ctrl``; the rest are the
+    actuator, disturbance and sensor parameters of each satellite (SI units).
+    """
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qfrc_applied: np.ndarray
+    ctrl: np.ndarray
+    warnings: np.ndarray  # mjData.warning.number: counts of MuJoCo's warnings (bad qacc/qvel/qpos among them)
+    iq_quat: np.ndarray  # (N, 4) hub attitude quaternion
+    iv_rot: np.ndarray  # (N, 3) hub angular velocity (B frame)
+    iq_panel: np.ndarray  # (N, P) hinge angles
+    iv_panel: np.ndarray  # (N, P) hinge rates
+    iv_wheel: np.ndarray  # (N, W) wheel speeds
+    ia_wheel: np.ndarray  # (N, W) wheel motors (ctrl)
+    torque_limit: np.ndarray  # (N, 3) ideal torque per body axis (zeros with wheels)
+    G: np.ndarray  # (N, 3, W) wheel spin axes as columns
+    G_pinv: np.ndarray  # (N, W, 3)
+    wheel_torque_limit: np.ndarray  # (N, W)
+    wheel_speed_limit: np.ndarray  # (N, W)
+    wheel_spin_inertia: np.ndarray  # (N, W)
+    dist_const: np.ndarray  # (N, 3)
+    dist_amp: np.ndarray  # (N, 3)
+    dist_freq: np.ndarray  # (N,)
+    dist_phase: np.ndarray  # (N, 3)
+    dist_varies: bool
+    gyro_bias: np.ndarray  # (N, 3)
+    st_std: np.ndarray  # (N,)
+    gyro_std: np.ndarray  # (N,)
 
 
 @dataclass(frozen=True)
@@ -61,6 +100,27 @@ class SensorReadings:
     def sigma_BN(self) -> np.ndarray:
         """Measured attitude as a short-set MRP."""
         return quat_to_mrp(self.q_BN)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def read_state_into(qpos, qvel, iq_quat, iv_rot, iq_panel, iv_panel, iv_wheel, q_out, omega_out, panel_angle_out,
+                    panel_rate_out, wheel_speed_out):
+    """The true state of N satellites out of MuJoCo's arrays: q_BN (unit, either sign), ω_BN_B, hinge angles and
+    rates, wheel speeds (what the getters of :class:`SatelliteBatch` return, for compiled code)."""
+    for j in range(iq_quat.shape[0]):
+        n = 0.0
+        for i in range(4):
+            n += qpos[iq_quat[j, i]] * qpos[iq_quat[j, i]]
+        n = np.sqrt(n)
+        for i in range(4):
+            q_out[j, i] = qpos[iq_quat[j, i]] / n
+        for i in range(3):
+            omega_out[j, i] = qvel[iv_rot[j, i]]
+        for i in range(iq_panel.shape[1]):
+            panel_angle_out[j, i] = qpos[iq_panel[j, i]]
+            panel_rate_out[j, i] = qvel[iv_panel[j, i]]
+        for i in range(iv_wheel.shape[1]):
+            wheel_speed_out[j, i] = qvel[iv_wheel[j, i]]
 
 
 def _broadcast(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
@@ -209,12 +269,15 @@ class SatelliteBatch:
             wj.shape
         )
         self._has_wheels = len(p0.wheels) > 0
+        W = len(p0.wheels)
         if self._has_wheels:
             self._G = np.stack([p.actuator.axes_B for p in self.params])  # (N, 3, W)
-            self._G_pinv = np.linalg.pinv(self._G)  # (N, W, 3)
+            self._G_pinv = np.ascontiguousarray(np.linalg.pinv(self._G))  # (N, W, 3)
             self._torque_limit = np.zeros((n, 3))
         else:
+            self._G, self._G_pinv = np.zeros((n, 3, 0)), np.zeros((n, 0, 3))
             self._torque_limit = np.array([p.actuator.torque_limit for p in self.params])  # type: ignore[union-attr]
+        self._wheel_spin_inertia = np.array([[w.spin_inertia for w in p.wheels] for p in self.params]).reshape(n, W)
         dist = [p.disturbance for p in self.params]
         self._dist_const = np.array([d.constant_B for d in dist])
         self._dist_amp = np.array([d.amplitude_B for d in dist])
@@ -225,7 +288,10 @@ class SatelliteBatch:
         st = [p.sensors for p in self.params]
         self._st_std = np.array([s.star_tracker.noise_std for s in st])
         self._gyro_std = np.array([s.gyro.noise_std for s in st])
-        self._gyro_bias = np.array([s.gyro.bias_B for s in st])
+        self._gyro_bias = np.array([s.gyro.bias_B for s in st], dtype=float).reshape(n, 3)
+        for name in ("_iq_pos", "_iq_quat", "_iv_lin", "_iv_rot", "_iq_panel", "_iv_panel", "_iq_wheel", "_iv_wheel",
+                     "_ia_wheel"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.int64))
         self._mq = np.zeros(m.nv)
 
     # ------------------------------------------------------------------------------------------------------
@@ -304,11 +370,11 @@ class SatelliteBatch:
         self._tau_cmd = np.zeros((n, 3))
         self._u_cmd = np.zeros((n, w))
         self._u_applied = np.zeros((n, w))
-        self._rngs = [
-            np.random.default_rng(np.random.SeedSequence(
-                pp.sensors.seed, spawn_key=(i if pp.sensors.stream is None else pp.sensors.stream,)))
-            for i, pp in enumerate(self.params)
-        ]
+        self.noise = SensorNoise(
+            seeds=[pp.sensors.seed for pp in self.params],
+            streams=[i if pp.sensors.stream is None else pp.sensors.stream for i, pp in enumerate(self.params)],
+            noisy=(self._st_std > 0.0) | (self._gyro_std > 0.0),
+        )
         self._warnings0 = d.warning.number[_BAD_STATE_WARNINGS].tobytes()
         self._apply(d.time)
         self._dirty = True
@@ -399,14 +465,30 @@ class SatelliteBatch:
     @property
     def torque_B(self) -> np.ndarray:
         """Actuator torque on the hub in B (after saturation; for wheels ``-G u``), N m, shape (N, 3)."""
-        if self._has_wheels:
-            return -np.einsum("nkw,nw->nk", self._G, self._u_applied)
-        return self._tau_cmd.copy()
+        out = np.empty((self.n, 3))
+        applied_torque_into(self._tau_cmd, self._G, self._u_applied, out)
+        return out
 
     @property
     def wheel_torque(self) -> np.ndarray:
         """Applied wheel motor torques (after torque and speed limits), N m, shape (N, W)."""
         return self._u_applied.copy()
+
+    def conserved_quantities(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``H_N`` (K, N, 3) and ``energy`` (K, N) at K states (rows of the whole model's qpos, qvel), from
+        MuJoCo's kinematics; the batch's own state is restored."""
+        d = self.data
+        keep_q, keep_v = d.qpos.copy(), d.qvel.copy()
+        H, E = np.empty((len(qpos), self.n, 3)), np.empty((len(qpos), self.n))
+        try:
+            for k, (q, v) in enumerate(zip(qpos, qvel, strict=True)):
+                d.qpos[:], d.qvel[:] = q, v
+                self._dirty = True
+                H[k], E[k] = self.H_N, self.energy
+        finally:
+            d.qpos[:], d.qvel[:] = keep_q, keep_v
+            self._dirty = True
+        return H, E
 
     def disturbance_torque_B(self, t: float) -> np.ndarray:
         """Disturbance torque of every satellite at time ``t`` (s), B frame, N m, shape (N, 3)."""
@@ -422,10 +504,8 @@ class SatelliteBatch:
         ``u = -G⁺ tau_B``, then each wheel saturates (see :meth:`set_wheel_torque`).
         """
         tau = _broadcast("tau_B", tau_B, (self.n, 3))
-        if self._has_wheels:
-            self.set_wheel_torque(-np.einsum("nwk,nk->nw", self._G_pinv, tau))
-            return
-        self._tau_cmd = np.minimum(np.maximum(tau, -self._torque_limit), self._torque_limit)
+        command_into(tau, self._torque_limit, self._G_pinv, self._wheel_torque_limit, self._tau_cmd, self._u_cmd,
+                     np.empty(self.n, dtype=np.bool_))
         self._apply(self.data.time)
 
     def set_wheel_torque(self, u: ArrayLike) -> None:
@@ -439,19 +519,9 @@ class SatelliteBatch:
     def _apply(self, t: float) -> None:
         """Write actuator and disturbance inputs for the step that starts at ``t``."""
         d = self.data
-        dist = (
-            self.disturbance_torque_B(t + 0.5 * self.model.opt.timestep)
-            if self._dist_varies
-            else self._dist_const
-        )
-        if self._has_wheels:
-            speed = d.qvel[self._iv_wheel]
-            blocked = (np.abs(speed) >= self._wheel_speed_limit) & (self._u_cmd * speed > 0.0)
-            self._u_applied = np.where(blocked, 0.0, self._u_cmd)
-            d.ctrl[self._ia_wheel] = self._u_applied
-            d.qfrc_applied[self._iv_rot] = dist
-        else:
-            d.qfrc_applied[self._iv_rot] = self._tau_cmd + dist
+        apply_into(float(t), float(self.model.opt.timestep), self._tau_cmd, self._u_cmd, d.qvel, self._iv_rot,
+                   self._iv_wheel, self._ia_wheel, self._wheel_speed_limit, self._dist_const, self._dist_amp,
+                   self._dist_freq, self._dist_phase, self._dist_varies, d.qfrc_applied, d.ctrl, self._u_applied)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps (``n * timestep`` seconds) with the current commands."""
@@ -480,19 +550,31 @@ class SatelliteBatch:
 
     def read_sensors(self) -> SensorReadings:
         """Star tracker and gyro readings now (each call draws fresh noise)."""
-        q = self.q_BN
-        om = self.omega_BN_B + self._gyro_bias
-        if np.any(self._st_std > 0.0) or np.any(self._gyro_std > 0.0):
-            dphi = np.zeros((self.n, 3))
-            dw = np.zeros((self.n, 3))
-            for i, rng in enumerate(self._rngs):
-                dphi[i] = rng.standard_normal(3) * self._st_std[i]
-                dw[i] = rng.standard_normal(3) * self._gyro_std[i]
-            # Measured frame B' = B rotated by the noise rotation vector (B components).
-            q = quat_multiply(q, rotation_vector_to_quat(dphi))
-            q = np.where(q[:, :1] < 0.0, -q, q)
-            om = om + dw
+        n = self.n
+        q, om, ws = np.empty((n, 4)), np.empty((n, 3)), np.empty((n, self.n_wheels))
+        d = self.data
+        sense_into(d.qpos, d.qvel, self._iq_quat, self._iv_rot, self._iv_wheel, self._gyro_bias, self._st_std,
+                   self._gyro_std, self.noise.block(1)[0], q, om, ws)
         return SensorReadings(t=self.time, q_BN=q, omega_BN_B=om)
+
+    def arrays(self) -> BatchArrays:
+        """MuJoCo's arrays, the satellites' addresses in them and their parameters, for compiled code."""
+        d = self.data
+        return BatchArrays(
+            qpos=d.qpos, qvel=d.qvel, qfrc_applied=d.qfrc_applied, ctrl=d.ctrl, warnings=d.warning.number,
+            iq_quat=self._iq_quat, iv_rot=self._iv_rot, iq_panel=self._iq_panel, iv_panel=self._iv_panel,
+            iv_wheel=self._iv_wheel, ia_wheel=self._ia_wheel, torque_limit=self._torque_limit, G=self._G,
+            G_pinv=self._G_pinv, wheel_torque_limit=self._wheel_torque_limit, wheel_speed_limit=self._wheel_speed_limit,
+            wheel_spin_inertia=self._wheel_spin_inertia, dist_const=self._dist_const, dist_amp=self._dist_amp,
+            dist_freq=self._dist_freq, dist_phase=self._dist_phase, dist_varies=self._dist_varies,
+            gyro_bias=self._gyro_bias, st_std=self._st_std, gyro_std=self._gyro_std,
+        )
+
+    @property
+    def applies_per_step(self) -> bool:
+        """Whether the inputs change within a control period (wheels' speed limit, a harmonic disturbance), so
+        that :func:`sat_model.actuators.apply_into` must run before every physics step."""
+        return self._per_step
 
     def write_mjcf(self, path: str | Path) -> Path:
         """Write the model's MJCF to ``path`` (open it with ``python -m mujoco.viewer --mjcf PATH``)."""

@@ -7,32 +7,23 @@ went non-finite or missed a target; 2 bad input (nothing was run); 130 interrupt
 from __future__ import annotations
 
 import argparse
-import importlib.metadata
 import json
 import os
-import platform
 import shutil
 import subprocess
 import sys
 import time
+import traceback
 from pathlib import Path
 
+from pptc.status import Status
 from scenarios.config import ConfigError, apply_overrides, load_toml, to_dict, to_toml
 from scenarios.registry import RunContext, RunOutput, Scenario, get_scenario, scenario_names
-from scenarios.runfolder import atomic_write_bytes, jsonable, write_config, write_summary, write_timeseries
+from scenarios.runfolder import atomic_write_bytes, jsonable, versions, write_config, write_summary, write_timeseries
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 CONFIG_DIR = Path(__file__).parent / "configs"
-
-
-def _versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for pkg in ("pptc", "numpy", "scipy", "mujoco", "rerun-sdk"):
-        try:
-            out[pkg] = importlib.metadata.version(pkg)
-        except importlib.metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
+DEFAULT_BATCH = 50  # the campaign's default --batch (scenarios.campaign.batch.DEFAULT_BATCH; a test checks they agree)
 
 
 def _display() -> bool:
@@ -69,13 +60,9 @@ class Progress:
 
 
 def _exit_code(status: str) -> int:
-    if status == "completed":
-        return EXIT_OK
-    if status == "interrupted":
-        return EXIT_INTERRUPTED
-    if status == "bad_input":
-        return EXIT_BAD_INPUT
-    return EXIT_FAILED
+    """0 completed, 130 interrupted, 2 bad input, 1 anything else (a breach, non-finite, a missed target, a bug)."""
+    return {Status.COMPLETED: EXIT_OK, Status.INTERRUPTED: EXIT_INTERRUPTED,
+            Status.BAD_INPUT: EXIT_BAD_INPUT}.get(Status(status), EXIT_FAILED)
 
 
 def _err(prefix: str, text: str) -> None:
@@ -106,17 +93,27 @@ def _controller_of(cfg) -> str | None:
 
 
 def execute(scenario: Scenario, cfg, out: Path, *, seed: int, record: bool, spawn: bool, quiet: bool) -> dict:
-    """Run one scenario into the run folder ``out``; returns the final summary (also on disk)."""
+    """Run one scenario into the run folder ``out``; returns the final summary (also on disk).
+
+    The scenario's checks run first: a ConfigError they raise is bad input and leaves ``out`` untouched
+    (the summary returned has status ``bad_input`` and nothing is written). An exception of the run
+    itself is an internal error (status ``internal_error``, its traceback in the summary), never bad input.
+    """
     summary = {
         "scenario": scenario.name,
         "controller": _controller_of(cfg),
         "seed": seed,
-        "versions": _versions(),
+        "versions": versions(),
         "parameters": jsonable(to_dict(cfg)),
-        "status": "running",
+        "status": Status.RUNNING,
         "message": "the run started and has not finished",
         "metrics": {},
     }
+    try:
+        if scenario.check is not None:
+            scenario.check(cfg, seed)
+    except ConfigError as exc:
+        return summary | {"status": Status.BAD_INPUT, "message": str(exc)}
     write_config(out, to_toml(cfg, header=f"pptc run {scenario.name}: fully resolved config (--config repeats it)",
                               comments=True))
     write_summary(out, summary)
@@ -126,12 +123,13 @@ def execute(scenario: Scenario, cfg, out: Path, *, seed: int, record: bool, spaw
     try:
         result = scenario.run(cfg, ctx)
     except KeyboardInterrupt:
-        result = RunOutput(status="interrupted", message="interrupted by the user", metrics={}, timeseries={})
-    except (ValueError, TypeError, FileNotFoundError) as exc:  # bad input found while building the objects
-        progress.close()
-        summary.update(status="bad_input", message=str(exc))
-        write_summary(out, summary)
-        return summary
+        result = RunOutput(status=Status.INTERRUPTED, message="interrupted by the user", metrics={}, timeseries={})
+    except ConfigError as exc:  # a check only the run could make: still the user's input
+        result = RunOutput(status=Status.BAD_INPUT, message=str(exc), metrics={}, timeseries={})
+    except Exception as exc:  # a bug: say so, keep the traceback
+        result = RunOutput(status=Status.INTERNAL_ERROR, message=f"internal error: {type(exc).__name__}: {exc}",
+                           metrics={}, timeseries={})
+        summary["traceback"] = traceback.format_exc()
     progress.close()
     summary["wall_time_s"] = time.perf_counter() - wall0
     if result.timeseries:
@@ -142,14 +140,16 @@ def execute(scenario: Scenario, cfg, out: Path, *, seed: int, record: bool, spaw
     if result.claims:
         summary["claims"] = result.claims
     write_summary(out, summary)
-    if scenario.record is not None and record and result.timeseries:  # nothing to record if stopped in setup
+    recorder = scenario.recorder() if record and result.timeseries else None  # nothing to record if stopped in setup
+    if recorder is not None:
         rrd = out / "recording.rrd"
         result.extra.setdefault("scenario", scenario.name)
         try:
-            scenario.record(result, rrd, f"{out.name}-seed{seed}", spawn)
+            recorder(result, rrd, f"{out.name}-seed{seed}", spawn)
             summary["recording"] = rrd.name
         except KeyboardInterrupt:
-            summary.update(status="interrupted", message=result.message + "; interrupted while writing the recording")
+            summary.update(status=Status.INTERRUPTED,
+                           message=result.message + "; interrupted while writing the recording")
         if spawn and not _display():
             _err("pptc", "no display found: not opening a live viewer; the recording is in the run folder")
         write_summary(out, summary)
@@ -203,7 +203,7 @@ def cmd_run(args) -> int:
     out = Path(args.out or f"runs/{args.name}")
     summary = execute(scenario, cfg, out, seed=args.seed, record=not args.no_record, spawn=args.spawn,
                       quiet=args.quiet)
-    if summary["status"] == "bad_input":
+    if summary["status"] in (Status.BAD_INPUT, Status.INTERNAL_ERROR):
         _err(prefix, summary["message"])
     else:
         _report(summary, out, args.quiet)
@@ -231,9 +231,9 @@ def cmd_compare(args) -> int:
         s = execute(scenario, cfg, out / name, seed=args.seed, record=not args.no_record, spawn=False,
                     quiet=True)
         rows[name], statuses[name] = s["metrics"], s["status"]
-        if not args.quiet and s["status"] != "completed":
+        if not args.quiet and s["status"] != Status.COMPLETED:
             print(f"  {name}: {s['status']} ({s['message']})", flush=True)
-        if s["status"] == "interrupted":
+        if s["status"] == Status.INTERRUPTED:
             break
     table = _comparison_table(scenario, rows)
     comparison = {"scenario": scenario.name, "seed": args.seed, "status": statuses, "metrics": rows,
@@ -242,18 +242,18 @@ def cmd_compare(args) -> int:
     if not args.quiet:
         print(table)
         print(f"comparison: {out / 'comparison.json'}")
-    if "interrupted" in statuses.values():
+    if Status.INTERRUPTED in statuses.values():
         return EXIT_INTERRUPTED
-    return EXIT_OK if all(st in ("completed", "target_missed") for st in statuses.values()) else EXIT_FAILED
+    if all(st == Status.BAD_INPUT for st in statuses.values()):
+        return EXIT_BAD_INPUT
+    return EXIT_OK if all(Status(st).finished for st in statuses.values()) else EXIT_FAILED
 
 
 def _comparison_table(scenario: Scenario, rows: dict) -> str:
-    try:
-        from scenarios.slew import attitude_table
-    except ImportError:  # pragma: no cover
-        attitude_table = None
+    from scenarios.attitude.metrics import attitude_table
+
     done = {k: m for k, m in rows.items() if "pointing_error_at_T_deg" in m}
-    if attitude_table is not None and done:
+    if done:
         skipped = [k for k in rows if k not in done]
         return attitude_table(done) + "".join(f"\n{k:<14} (no metrics: the run did not start)" for k in skipped)
     return json.dumps(jsonable(rows), indent=1)
@@ -313,6 +313,89 @@ def cmd_view(args) -> int:
         _err("pptc view", f"no display found. Serve it to a browser instead: {viewer} --serve-web {rrd}")
         return EXIT_FAILED
     return subprocess.call([viewer, str(rrd)])
+
+
+# ----------------------------------------------------------------------------------------- campaigns
+def add_montecarlo_parser(sub) -> None:
+    """The ``montecarlo`` subcommand (the campaign code is imported only when it runs)."""
+    sp = sub.add_parser(
+        "montecarlo", help="Monte Carlo campaign over dispersed spacecraft (pass rates, percentiles, worst cases)",
+        description="Run N closed loops of an attitude scenario with the true spacecraft dispersed (inertia, panels, "
+                    "sensors, disturbance) and the controller's nominal model fixed. Writes DIR/config.toml, "
+                    "DIR/samples.jsonl (one row per sample, append-only: rerunning the same command resumes) and "
+                    "DIR/summary.json. Exit code 0 = the pass rate reaches required_pass_rate, 1 = it does not, "
+                    "2 = bad input, 130 = interrupted.")
+    sp.add_argument("name", help="scenario name: slew, slew3d, track")
+    sp.add_argument("--samples", type=int, metavar="N", help="number of samples (default: the config's samples)")
+    sp.add_argument("--seed", type=int, metavar="S", help="campaign seed (default: the config's seed)")
+    sp.add_argument("--workers", type=int, default=1, metavar="W", help="parallel workers (default 1: this process)")
+    sp.add_argument("--executor", default="local", metavar="local|dask",
+                    help="local: concurrent.futures processes; dask: a Dask cluster (extra [dask])")
+    sp.add_argument("--scheduler", metavar="ADDRESS",
+                    help="with --executor dask: the scheduler of a running cluster (default: a local cluster)")
+    sp.add_argument("--batch", type=int, default=DEFAULT_BATCH, metavar="B",
+                    help=f"samples simulated together in one model (default {DEFAULT_BATCH})")
+    sp.add_argument("--out", metavar="DIR", help="campaign folder (default runs/montecarlo-NAME)")
+    sp.add_argument("--config", metavar="FILE.toml", help="campaign config file (default: the built-in campaign)")
+    sp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                    help="override a campaign value, e.g. scenario.t_final=100.0 or "
+                         "dispersion.inertia.principal_pct=[10.0, 10.0, 10.0]")
+    sp.add_argument("--record-worst", action="store_true",
+                    help="rerun the worst sample alone and write DIR/worst/recording.rrd")
+    sp.add_argument("--only", type=int, metavar="INDEX",
+                    help="rerun sample INDEX alone into DIR/sample-INDEX/ (summary.json, recording.rrd)")
+    sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.set_defaults(func=cmd_montecarlo)
+
+
+def _rerun_only(args, campaign, out: Path, say) -> int:
+    from scenarios.campaign import CampaignError, check_folder, read_rows, record_sample
+
+    if args.only < 0:
+        raise CampaignError(f"--only {args.only}: a sample index is >= 0")
+    check_folder(args.name, campaign, out)
+    rows, _ = read_rows(out)
+    info = record_sample(args.name, campaign, args.only, out / f"sample-{args.only}", rows.get(args.only))
+    row = json.loads((out / f"sample-{args.only}" / "summary.json").read_text())
+    say(json.dumps({k: row[k] for k in ("index", "status", "pass", "criteria", "metrics")}, indent=1))
+    if "matches_table" in info:
+        say(f"stored row {'matches' if info['matches_table'] else 'DIFFERS'} "
+            f"(max relative difference {info['max_relative_difference']:.3g})")
+    say(f"recording: {info['recording']}")
+    return EXIT_OK if row["pass"] else EXIT_FAILED
+
+
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    from scenarios.campaign import CampaignError, resolve_campaign, run_campaign, summary_table
+
+    prefix = f"pptc montecarlo {args.name}"
+
+    def say(text: str) -> None:
+        if not args.quiet:
+            print(text, flush=True)
+
+    try:
+        campaign = resolve_campaign(args.name, args.config, args.set or [], args.samples, args.seed)
+    except ConfigError as exc:
+        _err(prefix, str(exc))
+        return EXIT_BAD_INPUT
+    out = Path(args.out or f"runs/montecarlo-{args.name}")
+    try:
+        if args.only is not None:
+            return _rerun_only(args, campaign, out, say)
+        summary = run_campaign(args.name, campaign, out, workers=args.workers, executor=args.executor,
+                               batch=args.batch, scheduler=args.scheduler, record_worst=args.record_worst, say=say)
+    except CampaignError as exc:
+        _err(prefix, str(exc))
+        return EXIT_BAD_INPUT
+    say(summary_table(summary))
+    say(f"status: {summary['status']} ({summary['message']})")
+    say(f"campaign folder: {out}")
+    if "worst_recording" in summary:
+        say(f"worst sample {summary['worst_recording']['index']}: {summary['worst_recording']['recording']}")
+    if summary["status"] == Status.INTERRUPTED:
+        return EXIT_INTERRUPTED
+    return EXIT_OK if summary["pass_rate"]["met"] else EXIT_FAILED
 
 
 def cmd_config(args) -> int:
@@ -388,9 +471,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("dir", help="run folder")
     sp.set_defaults(func=cmd_view)
 
-    from scenarios import montecarlo  # the campaign subcommand lives with the campaign code
-
-    montecarlo.add_parser(sub)
+    add_montecarlo_parser(sub)
 
     sp = sub.add_parser("config", help="print a scenario's full config file with comments",
                         description="Print every parameter of a scenario with its default and unit, as TOML.")

@@ -6,7 +6,10 @@ cannot break the others.
 
 Contract of a run function: ``run(config, context) -> RunOutput``. It must not write files (the
 run folder is written by :mod:`scenarios.runfolder`), must not print unless ``context.quiet`` is
-False, and returns whatever it has when interrupted (``status = "interrupted"``).
+False, and returns whatever it has when interrupted (``status = Status.INTERRUPTED``). A scenario's
+``check(config, seed)`` makes every check that can be made from the inputs before anything is written
+or run, and raises :class:`scenarios.config.ConfigError` naming the key the user typed; an exception of
+the run itself is an internal error, never bad input.
 """
 
 from __future__ import annotations
@@ -19,16 +22,18 @@ from typing import Any
 
 import numpy as np
 
+from pptc.status import Status
+
 __all__ = ["SCENARIOS", "RunContext", "RunOutput", "Scenario", "get_scenario", "scenario_names"]
 
 # name -> "module:attribute"; imported on first use.
 SCENARIOS: dict[str, str] = {
-    "paper-ex1": "scenarios.paper:EX1",
-    "paper-ex2": "scenarios.paper_ex2:EX2",
-    "open-loop": "scenarios.open_loop:SCENARIO",
-    "slew": "scenarios.slew:SLEW",
-    "slew3d": "scenarios.slew:SLEW3D",
-    "track": "scenarios.slew:TRACK",
+    "paper-ex1": "scenarios.paper.ex1:EX1",
+    "paper-ex2": "scenarios.paper.ex2:EX2",
+    "open-loop": "scenarios.attitude.open_loop:SCENARIO",
+    "slew": "scenarios.attitude.scenarios:SLEW",
+    "slew3d": "scenarios.attitude.scenarios:SLEW3D",
+    "track": "scenarios.attitude.scenarios:TRACK",
 }
 
 
@@ -49,16 +54,15 @@ class RunContext:
 class RunOutput:
     """The result of one scenario run, before it is written to a run folder.
 
-    ``status`` is ``"completed"`` for a run that finished and met its funnel/targets; anything else
-    (``"funnel_breached"``, ``"non_finite"``, ``"target_missed"``, ``"interrupted"``, ``"failed"``)
-    says why not. ``metrics`` holds one entry per compared case (controller, σ̄, ...) where a scenario
+    ``status`` (a :class:`pptc.Status`) is ``completed`` for a run that finished and met its funnel/targets;
+    anything else (``funnel_breached``, ``non_finite``, ``target_missed``, ``interrupted``, ...) says why not. ``metrics`` holds one entry per compared case (controller, σ̄, ...) where a scenario
     compares several. ``timeseries`` holds named arrays in SI units. ``table`` is the human-readable
     results table printed at the end of a run. ``claims`` is the claim-by-claim comparison with the
     paper, computed from the metrics (summary.json ``claims``), for the paper scenarios. ``extra`` is
     for the recording only (not written to summary.json).
     """
 
-    status: str
+    status: Status
     message: str
     metrics: dict[str, Any]
     timeseries: dict[str, np.ndarray]
@@ -68,7 +72,7 @@ class RunOutput:
 
     @property
     def success(self) -> bool:
-        return self.status == "completed"
+        return self.status == Status.COMPLETED
 
 
 @dataclass(frozen=True)
@@ -79,11 +83,21 @@ class Scenario:
     summary: str
     config_type: type
     run: Callable[[Any, RunContext], RunOutput]
-    # record(output, path, recording_id, spawn) writes the run's Rerun recording; None: nothing to record yet
-    record: Callable[[RunOutput, Path, str, bool], None] | None = None
+    # "module:function" of record(output, path, recording_id, spawn), which writes the run's Rerun recording
+    # (imported only when a recording is made: rerun is not loaded otherwise); None: nothing to record
+    record: str | None = None
     # the controllers `pptc compare` runs, and the --set overrides that select one (`--controller NAME`)
     controllers: tuple[str, ...] = ()
     select_controller: Callable[[str], list[str]] | None = None
+    # check(config, seed): every check that can be made from the inputs, before anything is written (ConfigError)
+    check: Callable[[Any, int], None] | None = None
+
+    def recorder(self) -> Callable[[RunOutput, Path, str, bool], None] | None:
+        """The recording function (its module imported now), or None."""
+        if self.record is None:
+            return None
+        module, attr = self.record.split(":")
+        return getattr(importlib.import_module(module), attr)
 
 
 def scenario_names() -> list[str]:

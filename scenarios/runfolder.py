@@ -6,10 +6,12 @@ over the final name, so a crash or Ctrl-C never leaves a half-written file behin
 
 from __future__ import annotations
 
+import importlib.metadata
 import io
 import json
 import math
 import os
+import platform
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -19,7 +21,18 @@ import numpy as np
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
-__all__ = ["atomic_write_bytes", "jsonable", "write_config", "write_summary", "write_timeseries"]
+__all__ = ["atomic_write_bytes", "jsonable", "versions", "write_config", "write_summary", "write_timeseries"]
+
+
+def versions() -> dict[str, str]:
+    """The versions a run folder records: Python and the packages that decide its numbers."""
+    out = {"python": platform.python_version()}
+    for pkg in ("pptc", "numpy", "scipy", "numba", "mujoco", "rerun-sdk"):
+        try:
+            out[pkg] = importlib.metadata.version(pkg)
+        except importlib.metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
@@ -64,8 +77,10 @@ def write_summary(folder: str | Path, summary: dict[str, Any]) -> Path:
 
 
 def write_timeseries(folder: str | Path, series: dict[str, np.ndarray]) -> Path:
+    """Every series as a named array (uncompressed: float data hardly compresses, and zlib at 30 MB/s would
+    cost a 1 ms, 100 s slew more than its whole simulation)."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in series.items()})
+    np.savez(buf, **{k: np.asarray(v) for k, v in series.items()})
     return atomic_write_bytes(Path(folder) / "timeseries.npz", buf.getvalue())
 
 

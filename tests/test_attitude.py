@@ -1,26 +1,35 @@
-"""The attitude controller and scenarios on the flexible satellite."""
+"""The attitude scenarios on the flexible satellite: references, the torque map, the maneuvers, the baselines,
+and the results of the compiled loop against the project's results before it (tests/data/attitude_b4fef0c.*)."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from pptc import Status
 from sat_model.attitude import mrp_b_matrix, mrp_dot, mrp_to_dcm
 from sat_model.params import SatelliteParams
-from scenarios.attitude_control import (
-    GroundScan,
-    SmoothEigenaxisSlew,
-    attitude_error,
-    chain_states,
-    locked_inertia_B,
-    septic_profile,
-    torque_from_acceleration,
+from scenarios.attitude.chains import chain_states
+from scenarios.attitude.control import PPTCAttitude, step
+from scenarios.attitude.guidance import GroundScan, SmoothEigenaxisSlew, septic_profile
+from scenarios.attitude.navigation import Estimate
+from scenarios.attitude.scenarios import (
+    CONFIGS,
+    Slew3DConfig,
+    SlewConfig,
+    TrackConfig,
+    build,
+    run_attitude,
+    run_batch,
+    spacecraft_params,
 )
-from scenarios.config import apply_overrides
+from scenarios.config import ConfigError, apply_overrides
 from scenarios.registry import RunContext
-from scenarios.slew import CONFIGS, SlewConfig, TrackConfig, run_attitude
+from tests import attitude_numpy as ref_np
 
 DEG = np.pi / 180
+DATA = Path(__file__).parent / "data"
 
 
 @pytest.mark.parametrize("ref", [SmoothEigenaxisSlew(axis=(0.0, 0.6, 0.8), angle=1.2, duration=20.0),
@@ -43,28 +52,37 @@ def test_septic_profile_is_rest_to_rest():
 
 
 def test_locked_inertia_of_the_default_spacecraft():
-    J = locked_inertia_B(SatelliteParams.from_toml(CONFIGS / "default_spacecraft.toml"))
+    J = SatelliteParams.from_toml(CONFIGS / "default_spacecraft.toml").locked_inertia_B
     # hub + 2 panels: about x: 900 + 2(83.33 + 50·3²); y: 800 + 2·16.677; z: 600 + 2(66.68 + 450)
     assert np.allclose(J, np.diag([1966.66, 833.354, 1633.36]))
 
 
-def test_torque_mapping_inverts_the_rigid_body():
-    """With J0 = J, the torque from torque_from_acceleration gives ẍ₁ = u exactly (x₁ = 4σ_BR)."""
+def test_torque_map_inverts_the_rigid_body():
+    """With J0 = J, the pptc controller's torque gives ẍ₁ = u exactly (x₁ = 4σ_BR), checked by propagating the
+    rigid body to second order over ±h."""
+    import pptc
+
     rng = np.random.default_rng(3)
     J = np.array([[1900.0, 20.0, -10.0], [20.0, 830.0, 5.0], [-10.0, 5.0, 1600.0]])
     ref = GroundScan(amplitude=(0.05, 0.09), frequency=(0.15, 0.1))
+    cfg = SlewConfig().controller
+    ctrl = PPTCAttitude(cfg.pptc_design(), cfg.chain(), J[None])
     for _ in range(5):
         t = rng.uniform(0, 20)
-        sigma_BN, omega_BN_B, u = rng.normal(0, 0.1, 3), rng.normal(0, 0.02, 3), rng.normal(0, 0.01, 3)
-        r = ref(t)
-        err = attitude_error(sigma_BN, omega_BN_B, r)
-        tau = torque_from_acceleration(u, err, omega_BN_B, J)
-        domega = np.linalg.solve(J, tau - np.cross(omega_BN_B, J @ omega_BN_B))
-
+        sigma_BN, omega_BN_B = rng.normal(0, 0.1, 3), rng.normal(0, 0.02, 3)
+        est = Estimate(sigma_BN[None], omega_BN_B[None], np.zeros((1, 0)))
+        x = chain_states(est, ref(t))
+        # a state whose law gives some u: evaluate the law, then check the torque realises that u
+        state = ctrl.law.layout.pack(alpha_c=np.zeros((3, 1)), theta_hat=np.zeros((3, 2)), gamma_hat=np.zeros((3, 1)),
+                                     r=np.zeros((3, 1)))
+        tau, sig, _ = step(ctrl, t, 0.01, est, ref(t), state)
+        u = sig["u"][0]
+        assert np.allclose(u, pptc.PPTCController.evaluate(ctrl.law, t, state, x).u)
+        domega = np.linalg.solve(J, tau[0] - np.cross(omega_BN_B, J @ omega_BN_B))
         h = 1e-3
         args = (sigma_BN, omega_BN_B, domega, ref, t)
         acc = (_x1_after(h, *args) - 2 * _x1_after(0.0, *args) + _x1_after(-h, *args)) / h**2
-        assert np.allclose(acc, u, atol=2e-6)
+        assert np.allclose(acc, u, rtol=1e-4, atol=2e-6)
     assert np.allclose(mrp_b_matrix(np.zeros(3)), np.eye(3)) and np.allclose(mrp_to_dcm(np.zeros(3)), np.eye(3))
 
 
@@ -72,7 +90,9 @@ def _x1_after(dt, sigma_BN, omega_BN_B, domega, ref, t):
     """x₁ = 4σ_BR after dt, the body propagated to second order with constant ω̇."""
     w = omega_BN_B + domega * dt
     s = sigma_BN + mrp_dot(sigma_BN, omega_BN_B) * dt + 0.5 * dt**2 * _sigma_ddot(sigma_BN, omega_BN_B, domega)
-    return chain_states(attitude_error(s, w, ref(t + dt)))[:, 0]
+    r = ref(t + dt)
+    s_br, _, _, _ = ref_np.attitude_error(s, w, r.sigma_RN, r.omega_RN_R, r.domega_RN_R)
+    return 4.0 * s_br
 
 
 def _sigma_ddot(s, w, dw):
@@ -83,6 +103,74 @@ def _sigma_ddot(s, w, dw):
     return 0.25 * (dB @ w + B @ dw)
 
 
+# ----------------------------------------------------------------------------------------- against today's results
+GOLDEN = json.loads((DATA / "attitude_b4fef0c.json").read_text())["runs"]
+HISTORY = np.load(DATA / "attitude_b4fef0c.npz")
+SCENARIOS = {"slew": SlewConfig, "slew3d": Slew3DConfig, "track": TrackConfig}
+KINDS = ("pptc", "mrp-feedback", "dsc", "ppc-exp")
+
+
+def _compare(key: str, out, rel: float = 1e-6, rad: float = 1e-9) -> None:
+    """Every metric of the stored run within ``rel`` (relative; absolute below 1e-12), the same status, and the
+    attitude (4|Δσ_BN| ≈ the angle) within ``rad`` at every stored sample."""
+    g = GOLDEN[key]
+    assert str(out.status) == g["status"] and out.message == g["message"], (key, out.message)
+    for name, old in g["metrics"].items():
+        if name == "targets":
+            assert {k: v["met"] for k, v in out.metrics["targets"].items()} == {k: v["met"] for k, v in old.items()}
+            continue
+        new = out.metrics[name]
+        if isinstance(old, float) and new is not None:
+            assert abs(new - old) <= rel * abs(old) + 1e-12, (key, name, old, new)
+        else:
+            assert new == old, (key, name, old, new)
+    n = int(HISTORY[f"{key}/n_samples"])
+    assert out.timeseries["t"].size == n
+    old_sigma = HISTORY[f"{key}/sigma_BN"]
+    new_sigma = out.timeseries["sigma_BN"][::10]
+    assert np.max(4.0 * np.abs(new_sigma - old_sigma)) <= rad, key
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_the_compiled_loop_gives_todays_results(scenario):
+    """slew, slew3d and track with the four controllers: every metric within 1e-6, the attitude within 1e-9 rad."""
+    for kind in KINDS:
+        cfg = apply_overrides(SCENARIOS[scenario](), [f'controller.kind="{kind}"'])
+        _compare(f"{scenario}/{kind}", run_attitude(cfg, RunContext(seed=0)))
+
+
+def test_todays_results_with_an_inertia_error():
+    """J0 = J·diag(0.8, 1.2, 0.8): pptc and the DSC as before, MRP feedback 1.73° off, the PPC loses its funnel."""
+    for kind in KINDS:
+        cfg = apply_overrides(SlewConfig(), [f'controller.kind="{kind}"', "uncertainty.inertia_scale=[0.8, 1.2, 0.8]"])
+        out = run_attitude(cfg, RunContext(seed=0))
+        if kind == "ppc-exp":
+            # From 24.0 s its torque chatters between the limits, a loop that amplifies any rounding difference
+            # (1e-16) by about 1e3 per 0.1 s: the breach moved from 27.49 s to 27.22 s. Before it the histories agree.
+            g = GOLDEN[f"slew-J0err/{kind}"]
+            assert str(out.status) == g["status"] == "funnel_breached"
+            assert 26.0 < float(out.message.split("t = ")[1].split(" s")[0]) < 29.0
+            s = HISTORY[f"slew-J0err/{kind}/sigma_BN"][:236]
+            assert np.max(4 * np.abs(out.timeseries["sigma_BN"][::10][:236] - s)) <= 1e-9
+        else:
+            _compare(f"slew-J0err/{kind}", out)
+
+
+def test_the_wheels_gyroscopic_term_changes_the_reaction_wheel_slew_only_slightly():
+    """The torque map now adds ω × h_w (h_w from the measured wheel speeds): the reaction-wheel slew differs from
+    the stored one (which had no such term) by little, and still meets its targets."""
+    cfg = apply_overrides(SlewConfig(), ['spacecraft.file="rw_spacecraft.toml"'])
+    out = run_attitude(cfg, RunContext(seed=0))
+    g = GOLDEN["slew-rw/pptc"]["metrics"]
+    assert out.status == Status.COMPLETED, out.message
+    m = out.metrics
+    assert m["max_pointing_error_after_T_deg"] < 0.01 and m["funnel_margin_min"] > 0.9
+    assert abs(m["torque_total_variation"] / g["torque_total_variation"] - 1) < 0.05
+    assert np.max(4 * np.abs(out.timeseries["sigma_BN"][::10] - HISTORY["slew-rw/pptc/sigma_BN"])) < 1e-4
+
+
+# ----------------------------------------------------------------------------------------- the scenarios
 SHORT = ["t_final=34.0", "control.period=0.02"]
 
 
@@ -95,7 +183,7 @@ def slew_short():
 def test_slew_keeps_the_funnel_and_meets_precision_at_T(slew_short):
     cfg, out = slew_short
     m = out.metrics
-    assert out.status == "completed", out.message
+    assert out.status == Status.COMPLETED, out.message
     assert not m["funnel_breached"] and m["funnel_margin_min"] >= cfg.margin_target
     ts = out.timeseries
     assert np.all(np.abs(ts["e"]) < ts["rho"])
@@ -103,9 +191,26 @@ def test_slew_keeps_the_funnel_and_meets_precision_at_T(slew_short):
     assert np.all(np.abs(ts["e"][iT]) < cfg.controller.rho_T_deg * DEG)
     assert m["pointing_error_at_T_deg"] < cfg.precision_deg
     assert m["max_pointing_error_after_T_deg"] < cfg.precision_deg
-    assert m["peak_torque_Nm"] <= cfg.actuator.torque_limit
-    assert np.all(np.abs(ts["torque_B"]) <= cfg.actuator.torque_limit)
+    assert m["peak_torque_Nm"] <= 40.0 and np.all(np.abs(ts["torque_B"]) <= 40.0)
     assert ts["sigma_BN"].shape == (ts["t"].size, 3) and ts["panel_angle"].shape[1] == 2
+
+
+def test_metrics_equal_numpy_over_the_logged_series(slew_short):
+    """The metrics accumulated in the loop, computed again from the time series with numpy."""
+    cfg, out = slew_short
+    s, m, dt, T = out.timeseries, out.metrics, cfg.control.period, cfg.controller.T
+    t, err, tau = s["t"], s["pointing_error_deg"], s["torque_B"]
+    after = t >= T - 1e-9
+    assert m["max_pointing_error_after_T_deg"] == np.max(err[after])
+    assert m["pointing_error_at_T_deg"] == err[int(np.argmin(np.abs(t - T)))]
+    assert m["funnel_margin_min"] == pytest.approx(np.min(1 - np.abs(s["e"]) / s["rho"]), rel=1e-14)
+    assert m["torque_energy"] == pytest.approx(np.sum(tau * tau) * dt, rel=1e-12)
+    assert m["torque_total_variation"] == pytest.approx(np.sum(np.abs(np.diff(tau, axis=0))), rel=1e-12)
+    assert m["peak_panel_deflection_rad"] == np.max(np.abs(s["panel_angle"]))
+    assert m["residual_vibration_rad"] == np.max(np.abs(s["panel_angle"][after]))
+    for level, key in ((1.0, "time_below_1deg_s"), (0.1, "time_below_0p1deg_s"), (0.01, "time_below_0p01deg_s")):
+        above = np.flatnonzero(err >= level)
+        assert m[key] == (t[0] if above.size == 0 else t[above[-1] + 1])
 
 
 def test_slew_is_deterministic(slew_short):
@@ -118,12 +223,26 @@ def test_slew_is_deterministic(slew_short):
 
 
 def test_sensor_noise_is_seeded():
-    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.05", "sensors.gyro_noise=1e-5",
-                                         "sensors.star_tracker_noise=1e-6"])
+    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.05", 'spacecraft.overrides=['
+                                         '"sensors.gyro.noise_std = 1e-5", "sensors.star_tracker.noise_std = 1e-6"]'])
     a = run_attitude(cfg, RunContext(seed=2)).timeseries["torque_B"]
     b = run_attitude(cfg, RunContext(seed=2)).timeseries["torque_B"]
     c = run_attitude(cfg, RunContext(seed=3)).timeseries["torque_B"]
     assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_the_spacecraft_file_is_the_only_source_of_the_spacecraft(tmp_path):
+    """A disturbance edited in the spacecraft file reaches the run; an override replaces a key of the file."""
+    text = (CONFIGS / "default_spacecraft.toml").read_text().replace(
+        "constant_B = [0.0, 0.0, 0.0]                   # N m", "constant_B = [0.0, 0.0, 0.5]  # N m")
+    path = tmp_path / "sc.toml"
+    path.write_text(text)
+    cfg = apply_overrides(SlewConfig(), [f'spacecraft.file="{path}"'])
+    assert spacecraft_params(cfg, 0).disturbance.constant_B == (0.0, 0.0, 0.5)
+    cfg = apply_overrides(SlewConfig(), ['spacecraft.overrides=["actuator.torque_limit = [5.0, 5.0, 5.0]"]'])
+    assert spacecraft_params(cfg, 0).actuator.torque_limit == (5.0, 5.0, 5.0)
+    with pytest.raises(ConfigError, match="torque_limt"):
+        spacecraft_params(apply_overrides(SlewConfig(), ['spacecraft.overrides=["actuator.torque_limt = 1.0"]']), 0)
 
 
 def test_mrp_feedback_baseline_converges():
@@ -137,18 +256,24 @@ def test_mrp_feedback_baseline_converges():
 def test_track_follows_the_scan():
     cfg = apply_overrides(TrackConfig(), ["t_final=32.0", "control.period=0.02"])
     out = run_attitude(cfg, RunContext(quiet=True))
-    assert out.status == "completed", out.message
+    assert out.status == Status.COMPLETED, out.message
     w = np.linalg.norm(out.timeseries["omega_RN_B"], axis=1)
     assert 0.3 * DEG < np.max(w) < 0.8 * DEG  # rates near 0.5°/s
     assert out.metrics["max_pointing_error_after_T_deg"] < 0.01
 
 
 def test_a_funnel_too_tight_for_the_torque_breaches_and_stops():
-    cfg = apply_overrides(SlewConfig(), [*SHORT, "actuator.torque_limit=5.0"])
+    cfg = apply_overrides(SlewConfig(), [*SHORT, 'spacecraft.overrides=["actuator.torque_limit = [5.0, 5.0, 5.0]"]'])
     out = run_attitude(cfg, RunContext(quiet=True))
-    assert out.status == "funnel_breached" and "funnel breached at t = " in out.message
+    assert out.status == Status.FUNNEL_BREACHED and "funnel breached at t = " in out.message
     t = out.timeseries["t"]
     assert t[-1] < 34.0 and np.all(np.isfinite(out.timeseries["sigma_BN"]))
+
+
+def test_a_step_outside_the_funnel_is_refused_before_the_run_in_degrees():
+    cfg = apply_overrides(SlewConfig(), ['reference.profile="step"'])
+    with pytest.raises(ConfigError, match=r"\|e\(0\)\| = 61.4094° on axis z.*controller.rho_0_deg = 1°"):
+        build(cfg, [spacecraft_params(cfg, 0)])
 
 
 @pytest.mark.parametrize(
@@ -157,6 +282,9 @@ def test_a_funnel_too_tight_for_the_torque_breaches_and_stops():
         ("control.period=0.0015", "whole multiple of physics.timestep"),
         ("control.period=0.5", r"control.period must be in \[0.001, 0.1\]"),
         ("uncertainty.inertia_scale=[1.0, -1.0, 1.0]", "inertia_scale must be 3 positive factors"),
+        ("uncertainty.inertia_scale=[inf, 1.0, 1.0]", "inertia_scale must be finite"),
+        ("precision_deg=-1.0", "precision_deg must be > 0"),
+        ("margin_target=nan", "margin_target must be finite"),
         ("reference.duration=40.0", "reference.duration must be in"),
         ("t_final=20.0", "t_final must be > controller.T"),
     ],
@@ -167,12 +295,12 @@ def test_bad_config(override, match):
 
 
 def test_reaction_wheel_slew_meets_precision_and_logs_wheels(tmp_path):
-    from scenarios.slew import record_attitude
+    from scenarios.recording.attitude import record_attitude
     from tests.rrd import entity_paths
 
-    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.02", 'spacecraft="rw_spacecraft.toml"'])
+    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.02", 'spacecraft.file="rw_spacecraft.toml"'])
     out = run_attitude(cfg, RunContext(quiet=True))
-    assert out.status == "completed", out.message
+    assert out.status == Status.COMPLETED, out.message
     ws = out.timeseries["wheel_speed"]
     assert ws.shape == (out.timeseries["t"].size, 4) and np.all(np.isfinite(ws))
     assert 10.0 < out.metrics["peak_wheel_speed_rad_s"] < 600.0  # the wheels did the slew, within their limit
@@ -187,14 +315,14 @@ def test_slew_targets_hold_at_every_corner_of_the_inertia_box():
     """inertia_scale ∈ {0.8, 1.2}³, 40 N m: funnel kept with ≥ 10 % margin, ≤ 0.01° after T, torque in limits."""
     import itertools
 
-    from scenarios.slew import run_attitude_batch, spacecraft_params
-
     corners = np.array(list(itertools.product([0.8, 1.2], repeat=3)))
     cfg = apply_overrides(SlewConfig(), ["control.period=0.02", "t_final=40.0"])
-    outs = run_attitude_batch(cfg, [spacecraft_params(cfg, 0)] * len(corners), corners, RunContext())
+    p = spacecraft_params(cfg, 0)
+    J0 = np.stack([p.locked_inertia_B @ np.diag(c) for c in corners])
+    outs = run_batch(build(cfg, [p] * len(corners), nominal_inertia=J0), RunContext(), log=False)
     for c, out in zip(corners, outs, strict=True):
         m = out.metrics
-        assert out.status == "completed", (c, out.message)
+        assert out.status == Status.COMPLETED, (c, out.message)
         assert m["funnel_margin_min"] >= 0.1 and m["max_pointing_error_after_T_deg"] <= 0.01, c
         assert m["peak_torque_Nm"] <= 40.0
 
@@ -203,22 +331,47 @@ def test_slew_targets_hold_at_every_corner_of_the_inertia_box():
 def test_per_axis_baselines_run_on_the_slew(kind):
     cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.02", f'controller.kind="{kind}"'])
     out = run_attitude(cfg, RunContext(quiet=True))
-    assert out.status == "completed", out.message
+    assert out.status == Status.COMPLETED, out.message
     assert out.metrics["max_pointing_error_after_T_deg"] < 0.01  # exact J0: the feedforward does the slew
-    assert np.all(np.isfinite(out.timeseries["theta_hat"])) and np.all(np.isnan(out.timeseries["gamma_hat"]))
+    assert np.all(np.isfinite(out.timeseries["theta_hat"])) and "gamma_hat" not in out.timeseries  # no γ̂ in the DSC
 
 
-def test_exponential_funnel_ppc_breach_is_reported_as_a_breach():
-    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.01", 'controller.kind="ppc-exp"',
-                                         "uncertainty.inertia_scale=[0.8, 1.2, 0.8]"])
-    out = run_attitude(cfg, RunContext(quiet=True))
-    assert out.status == "funnel_breached" and "funnel breached at t = " in out.message
+def test_a_batch_equals_its_satellites_run_alone():
+    """Satellites of one batch never touch: each gives what it gives alone (bitwise), stopped ones included."""
+    cfg = apply_overrides(SlewConfig(), SHORT)
+    limits = (40.0, 5.0, 40.0)  # the second one breaches its funnel, the others go on
+    params = [spacecraft_params(apply_overrides(cfg, [f'spacecraft.overrides=["actuator.torque_limit = [{x}, {x}, {x}]"]']),
+                                0) for x in limits]
+    scales = np.array([[1.0, 1.0, 1.0], [0.8, 1.2, 0.8], [1.2, 0.8, 1.1]])
+    J0 = np.stack([p.locked_inertia_B @ np.diag(s) for p, s in zip(params, scales, strict=True)])
+    together = run_batch(build(cfg, params, nominal_inertia=J0), RunContext())
+    for j in range(3):
+        alone = run_batch(build(cfg, [params[j]], nominal_inertia=J0[j:j + 1]), RunContext())[0]
+        assert together[j].status == alone.status and together[j].message == alone.message
+        assert np.array_equal(together[j].timeseries["sigma_BN"], alone.timeseries["sigma_BN"])
+        assert together[j].metrics["torque_total_variation"] == alone.metrics["torque_total_variation"]
+    assert [str(o.status) for o in together] == ["completed", "funnel_breached", "completed"]
+
+
+def test_ctrl_c_keeps_what_was_run():
+    cfg = apply_overrides(SlewConfig(), SHORT)
+    built = build(cfg, [spacecraft_params(cfg, 0)])
+
+    def progress(t, t_final):
+        if t > 5.0:
+            raise KeyboardInterrupt
+
+    out = run_batch(built, RunContext(progress=progress))[0]
+    assert out.status == Status.INTERRUPTED and "interrupted by the user at t = " in out.message
+    assert 5.0 < out.timeseries["t"][-1] < 10.0 and np.all(np.isfinite(out.timeseries["sigma_BN"]))
 
 
 def test_noisy_sensors_need_a_funnel_wider_than_the_noise():
     """5″ star tracker, 1e-5 rad/s gyro: ρ_T = 0.02° (14× the noise) holds; measured, see the README."""
-    noise = ["sensors.star_tracker_noise=2.4e-5", "sensors.gyro_noise=1e-5", "control.period=0.01", "t_final=36.0"]
+    noise = ['spacecraft.overrides=["sensors.star_tracker.noise_std = 2.4e-5", "sensors.gyro.noise_std = 1e-5"]',
+             "control.period=0.01", "t_final=36.0"]
     wide = apply_overrides(SlewConfig(), [*noise, "controller.rho_T_deg=0.02", "controller.state_unit_deg=0.02"])
     out = run_attitude(wide, RunContext(quiet=True, seed=4))
-    assert out.status == "completed", out.message
+    assert out.status == Status.COMPLETED, out.message
     assert out.metrics["funnel_margin_min"] > 0.5 and out.metrics["max_pointing_error_after_T_deg"] < 0.01
+

@@ -14,8 +14,8 @@ from numba import njit
 
 import pptc
 from pptc import compiled
-from scenarios.paper import output_grid
-from scenarios.paper_ex2 import (
+from scenarios.paper.ex1 import output_grid
+from scenarios.paper.ex2 import (
     Example2Config,
     Example2Plant,
     build_controller,
@@ -212,19 +212,19 @@ def test_template_identity_tracks_what_is_bound():
     assert compiled._identity(make(1.0)) != compiled._identity(make(100.0))  # defaults are part of it
     twins = (njit(cache=True)(lambda t: np.ones(1) * t), njit(cache=True)(lambda t: np.ones(1) * 2.0 * t))  # 1 qualname
     assert compiled._identity(twins[0]) != compiled._identity(twins[1])
-    inst = compiled._instantiate(compiled._function_reference_t, Y_D=over_array, DY_D=over_array)
+    inst = compiled.instantiate(compiled._function_reference_t, Y_D=over_array, DY_D=over_array)
     assert inst._cache.__class__.__name__ == "NullCache"
     assert compiled._identity(inst) is None  # and neither is anything that binds it
-    parent = compiled._instantiate(compiled._constant_reference_t, VALUES=(1.0,))
+    parent = compiled.instantiate(compiled._constant_reference_t, VALUES=(1.0,))
     assert compiled._identity(parent) is not None
 
 
 def test_editing_a_kernel_file_names_a_new_instance(monkeypatch):
     """numba checks only the template's own file; the law and time functions live elsewhere, so their
     stamps are part of every instance's name (a stale instance would silently run an old law)."""
-    first = compiled._instantiate(compiled._function_reference_t, Y_D=upsilon_bar(2.5), DY_D=upsilon_bar(2.5))
+    first = compiled.instantiate(compiled._function_reference_t, Y_D=upsilon_bar(2.5), DY_D=upsilon_bar(2.5))
     monkeypatch.setattr(compiled, "_KERNEL_SOURCES", compiled._KERNEL_SOURCES + " (edited)")
-    second = compiled._instantiate(compiled._function_reference_t, Y_D=upsilon_bar(2.5), DY_D=upsilon_bar(2.5))
+    second = compiled.instantiate(compiled._function_reference_t, Y_D=upsilon_bar(2.5), DY_D=upsilon_bar(2.5))
     assert first.py_func.__qualname__ != second.py_func.__qualname__
 
 
@@ -232,7 +232,7 @@ def test_a_new_process_loads_the_compiled_loop_from_the_disk_cache():
     _run("compiled", t_final=0.05)  # makes sure every instance is on disk
     code = (
         "import numpy as np, pptc\n"
-        "from scenarios.paper_ex2 import Example2Config, Example2Plant, build_controller\n"
+        "from scenarios.paper.ex2 import Example2Config, Example2Plant, build_controller\n"
         "cfg = Example2Config(controllers=('proposed',))\n"
         "loop = pptc.ClosedLoop(Example2Plant(), build_controller('proposed', cfg), engine='compiled')\n"
         "loop.initial_state(0.0, np.array(cfg.x0))\n"

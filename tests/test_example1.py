@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from scenarios.paper import Example1Config, run_example1
+from scenarios.paper.ex1 import Example1Config, run_example1
 from scenarios.registry import RunContext
 from tests.independent import simulate_example1
 

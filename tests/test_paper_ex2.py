@@ -15,8 +15,8 @@ from scipy.integrate import solve_ivp
 
 import pptc
 from scenarios.config import ConfigError, apply_overrides
-from scenarios.paper import SolverConfig, output_grid
-from scenarios.paper_ex2 import (
+from scenarios.paper.ex1 import SolverConfig, output_grid
+from scenarios.paper.ex2 import (
     CONTROLLERS,
     FAST_SOLVER,
     METRIC_KEYS,

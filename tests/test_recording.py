@@ -117,7 +117,8 @@ def test_recording_of_a_failing_run_holds_the_failure(tmp_path):
 
 def test_example2_recording_has_every_controller_beside_the_proposed_one(tmp_path):
     from scenarios.config import apply_overrides
-    from scenarios.paper_ex2 import Example2Config, record_example2, run_example2
+    from scenarios.paper.ex2 import Example2Config, run_example2
+    from scenarios.recording.paper import record_example2
 
     cfg = apply_overrides(Example2Config(), ["t_final=1.0", 'controllers=["proposed", "dsc"]'])
     out = run_example2(cfg, RunContext(quiet=True))

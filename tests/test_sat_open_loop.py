@@ -8,7 +8,7 @@ import typing
 import numpy as np
 import pytest
 
-from scenarios.open_loop import (
+from scenarios.attitude.open_loop import (
     SCENARIO,
     InitialSection,
     OpenLoopConfig,

@@ -26,8 +26,16 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from sat_model import PhysicsOptions, Satellite, SatelliteParams, SimulationDiverged, load_satellite_params
+from numba import njit
+
+import pptc
+from pptc import Status
+from sat_model import PhysicsOptions, SatelliteBatch, SatelliteParams, load_satellite_params
 from sat_model.attitude import principal_angle
+from scenarios.attitude.guidance import StepReference
+from scenarios.attitude.loop import AttitudeLoop
+from scenarios.attitude.metrics import MetricsSetup
+from scenarios.attitude.navigation import PassThrough
 from scenarios.registry import RunContext, RunOutput, Scenario
 
 __all__ = [
@@ -37,6 +45,7 @@ __all__ = [
     "OpenLoopSection",
     "OutputSection",
     "PhysicsSection",
+    "TorqueSchedule",
     "resolve_spacecraft",
     "run",
 ]
@@ -211,66 +220,98 @@ def resolve_spacecraft(value: str) -> Path:
     return Path(value).expanduser()
 
 
-_SAMPLED = ("sigma_BN", "q_BN", "omega_BN_B", "panel_angle", "panel_rate", "wheel_speed", "H_N", "torque_B")
+@njit(cache=True, error_model="numpy")
+def schedule_kernel(t, dt, est, ref, model, design, state, cmd, sig):
+    """The scheduled torque at the middle of the period [t, t + dt]: design = rows (t_end, τ_x, τ_y, τ_z), each
+    holding from the previous t_end (0 for the first) until its own; zero after the last."""
+    tm = t + 0.5 * dt
+    tau = (0.0, 0.0, 0.0)
+    for r in range(design.size // 4):
+        if tm < design[4 * r]:
+            tau = (design[4 * r + 1], design[4 * r + 2], design[4 * r + 3])
+            break
+    for j in range(cmd.shape[0]):
+        cmd[j, 0], cmd[j, 1], cmd[j, 2] = tau
+
+
+class TorqueSchedule:
+    """An open-loop "controller" (the :class:`~scenarios.attitude.control.AttitudeController` protocol): the body
+    torque of a schedule, at the middle of each control period. No state, no funnel."""
+
+    name = "torque-schedule"
+    kernel = staticmethod(schedule_kernel)
+    funnel = None
+
+    def __init__(self, schedule: OpenLoopSection, n_sat: int = 1):
+        self.n_sat = n_sat
+        rows = np.array(schedule.torque_schedule, dtype=float).reshape(-1, 4)
+        self.design_vector = rows.ravel()
+        self.design_vector.flags.writeable = False
+        self.model = np.zeros((n_sat, 9))
+        self.model.flags.writeable = False
+        self.signals = pptc.StateLayout(fields=())
+        self.state_layout = pptc.StateLayout(fields=())
+
+    @property
+    def params(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.model, self.design_vector
+
+    def reset(self, t0, est, ref) -> np.ndarray:
+        return np.zeros(0)
+
+
+_SAMPLED = ("sigma_BN", "q_BN", "omega_BN_B", "panel_angle", "panel_rate", "wheel_speed", "torque_B")
 
 
 def run(config: OpenLoopConfig, context: RunContext) -> RunOutput:
-    """Simulate the schedule and return sampled series and metrics (no files written)."""
+    """Simulate the schedule and return sampled series and metrics (no files written).
+
+    The attitude loop runs with the control period equal to the physics step and the torque schedule as
+    its "controller", so the torque of physics step k is the schedule at (k + ½)·dt; the series are the
+    loop's, every ``output.dt``, with ``H_N`` and ``energy`` from MuJoCo at the kept states.
+    """
     params = config.spacecraft_params()  # spacecraft errors surface before any simulation
-    sat = Satellite(params, options=PhysicsOptions(config.physics.integrator, config.physics.timestep))
-    sat.reset(sigma_BN=config.initial.sigma_BN, omega_BN_B=config.initial.omega_BN_B)
-    dt = sat.timestep
+    opts = PhysicsOptions(config.physics.integrator, config.physics.timestep)
+    batch = SatelliteBatch([params], options=opts, spacing=0.0)
+    dt = batch.timestep
     n_steps = _steps("t_final", config.t_final, "physics.timestep", dt)
     every = _steps("output.dt", config.output.dt, "physics.timestep", dt)
     schedule = config.open_loop.torque_schedule
-    switch_steps = sorted({round(row[0] / dt) for row in schedule if round(row[0] / dt) < n_steps})
     limit = np.inf if params.wheels else np.asarray(params.actuator.torque_limit)  # type: ignore[union-attr]
     saturated = any(np.any(np.abs(row[1:]) > limit) for row in schedule) if not params.wheels else False
-
-    series: dict[str, list] = {k: [] for k in ("t", "energy", *_SAMPLED)}
-
-    def sample(step: int) -> None:
-        series["t"].append(step * dt)  # exact grid; MuJoCo's data.time accumulates rounding
-        series["energy"].append(float(sat.energy))
-        for k in _SAMPLED:
-            series[k].append(np.array(getattr(sat, k), dtype=float))
-
     context.say(
         f"open-loop: {len(params.panels)} panels, {len(params.wheels)} wheels, {config.physics.integrator} "
         f"dt={dt:g} s, t_final={config.t_final:g} s, {len(schedule)} torque rows"
     )
-    status, message = "completed", "schedule applied to t_final"
+    setup = MetricsSetup(dt=dt, T=config.t_final, n_steps=n_steps + 1, precision_deg=180.0, margin_target=-1.0,
+                         torque_limit=float(np.max(limit)) if np.isfinite(np.max(limit)) else 0.0,
+                         n_panels=len(params.panels), n_wheels=len(params.wheels))
+    loop = AttitudeLoop(batch, PassThrough(), StepReference(axis=(0.0, 0.0, 1.0), angle=0.0),
+                        TorqueSchedule(config.open_loop), period=dt, t_final=n_steps * dt,
+                        yardstick=pptc.Constant(math.pi), metrics=setup, keep_state=True)
     wall0 = time.perf_counter()
-    k = 0
-    sat.set_torque(config.open_loop.torque_at(0.5 * dt))
-    sample(0)
-    progress_every = max(1, (n_steps // every) // 100)
-    try:
-        while k < n_steps:
-            nxt = min([k - k % every + every] + [s for s in switch_steps if s > k])
-            sat.step(nxt - k)
-            k = nxt
-            # The torque for step k is the schedule at the step's midpoint.
-            sat.set_torque(config.open_loop.torque_at((k + 0.5) * dt))
-            if k % every == 0:
-                sample(k)
-                if not (
-                    np.all(np.isfinite(series["q_BN"][-1])) and np.all(np.isfinite(series["omega_BN_B"][-1]))
-                ):
-                    status, message = "non_finite", f"non-finite state at t = {k * dt!r} s"
-                    break
-                if context.progress is not None and (k // every) % progress_every == 0:
-                    context.progress(k * dt, config.t_final)
-    except SimulationDiverged as exc:
-        status, message = "non_finite", str(exc)
-    except KeyboardInterrupt:
-        status, message = "interrupted", f"interrupted at t = {k * dt!r} s"
+    res = loop.run(initial_sigma_BN=np.array([config.initial.sigma_BN]),
+                   initial_omega_BN_B=np.array([config.initial.omega_BN_B]), progress=context.progress)[0]
     wall = time.perf_counter() - wall0
-
-    ts = {k: np.asarray(v, dtype=float) for k, v in series.items()}
+    ts = _sample(res.timeseries, every, batch, n_steps * dt)
+    status, message = res.status, res.message
+    if status == Status.COMPLETED:
+        message = "schedule applied to t_final"
+    k = int(round(ts["t"][-1] / dt)) if ts["t"].size else 0
     metrics = _metrics(ts, schedule, k, dt, wall, saturated)
-    table = _table(metrics)  # printed by the command line at the end of the run
-    return RunOutput(status=status, message=message, metrics=metrics, timeseries=ts, table=table)
+    return RunOutput(status=status, message=message, metrics=metrics, timeseries=ts, table=_table(metrics))
+
+
+def _sample(series: dict, every: int, batch: SatelliteBatch, t_end: float) -> dict:
+    """The loop's series every ``every`` steps (the exact grid k·dt), with H_N and energy at those states."""
+    kept = series["t"][::every]
+    idx = np.arange(0, series["t"].size, every)
+    ts = {"t": np.round(kept / batch.timestep) * batch.timestep}
+    for k in _SAMPLED:
+        ts[k] = np.asarray(series[k][idx], dtype=float)
+    H, E = batch.conserved_quantities(series["qpos"][idx], series["qvel"][idx])
+    ts["H_N"], ts["energy"] = H[:, 0], E[:, 0]
+    return ts
 
 
 def _drift(values: np.ndarray) -> float:

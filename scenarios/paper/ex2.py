@@ -38,7 +38,7 @@ from numba import njit
 
 import pptc
 from pptc.baselines import AdaptiveDSC, DSCDesign
-from scenarios.paper import SolverConfig, output_grid
+from scenarios.paper.ex1 import SolverConfig, output_grid
 from scenarios.registry import RunContext, RunOutput, Scenario
 
 __all__ = [
@@ -538,62 +538,12 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
     return " ".join(parts)
 
 
-def record_example2(out: RunOutput, path: Path, recording_id: str, spawn: bool) -> None:
-    """The signals of the paper's Figs. 2-4 for every controller in one recording, baselines beside the
-    proposed law: e with ρ, x₁ with y_d, x₂, u, ξ and r, ω₁, the estimates, σ₁ and σ₂; events."""
-    import rerun.blueprint as rrb
-
-    from scenarios.recording import PALETTE, Recording
-
-    names = [k.split("/")[0] for k in out.timeseries if k.endswith("/t") and "/" in k]
-    views = [("/e", "e(t) and the paper's ±rho(t)"), ("/x1", "x1(t) and y_d(t)"), ("/x2", "x2(t)"),
-             ("/u", "control u(t)"), ("/dyn", "xi(t) and dynamic signal r(t)"), ("/w1", "filter error omega_1(t)"),
-             ("/estimates", "estimates theta_hat_1, theta_hat_2, gamma_hat_1"), ("/gains", "sigma1(t), sigma2(t)")]
-    tsv = [rrb.TimeSeriesView(origin=o, name=n, plot_legend=rrb.PlotLegend(visible=True)) for o, n in views]
-    bp = rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(*tsv[:4]),
-                       rrb.Vertical(*tsv[4:], rrb.TextLogView(origin="/events", name="events"))),
-        rrb.TimePanel(timeline="sim_time"), collapse_panels=True,
-    )
-    with Recording(path, "pptc-paper-ex2", recording_id, blueprint=bp, spawn=spawn) as rec:
-        for j, name in enumerate(names):
-            ts = {k.split("/", 1)[1]: v for k, v in out.timeseries.items() if k.startswith(name + "/")}
-            t = ts["t"]
-            col = [PALETTE[j % len(PALETTE)]]
-            rec.series(f"/e/{name}", t, ts["e"], names=f"e, {name}", colors=col)
-            rec.series(f"/x1/{name}", t, ts["x1"], names=f"x1, {name}", colors=col)
-            rec.series(f"/x2/{name}", t, ts["x2"], names=f"x2, {name}", colors=col)
-            rec.series(f"/u/{name}", t, ts["u"], names=f"u, {name}", colors=col)
-            rec.series(f"/dyn/r/{name}", t, ts["r"], names=f"r, {name}", colors=col)
-            rec.series(f"/dyn/xi/{name}", t, ts["xi"], names=f"xi, {name}", colors=col, width=1.0)
-            rec.series(f"/w1/{name}", t, ts["w1"], names=f"omega_1, {name}", colors=col)
-            for est in ("theta_hat1", "theta_hat2", "gamma_hat1"):
-                if est in ts:
-                    rec.series(f"/estimates/{name}/{est}", t, ts[est], names=f"{est}, {name}", colors=col)
-            if "sigma1" in ts:
-                rec.series(f"/gains/{name}", t, np.column_stack([ts["sigma1"], ts["sigma2"]]),
-                           names=[f"sigma1, {name}", f"sigma2, {name}"], colors=col * 2)
-            m = out.metrics.get(name, {})
-            level = "info" if m.get("status") == "completed" else "error"
-            rec.event(t[-1], f"{name}: run finished, status {m.get('status')}", level)
-            if name == "proposed":
-                rec.funnel("/e/funnel", t, ts["rho"])
-                rec.series("/x1/y_d", t, 0.5 * (np.sin(t) + np.sin(0.5 * t)), names="y_d", colors=[(0, 0, 0)])
-                margin = 1.0 - np.abs(ts["e"]) / ts["rho"]
-                low = np.flatnonzero(margin < 0.05)
-                if low.size:
-                    rec.event(t[low[0]], f"{name}: funnel margin below 5 %", "warn")
-        T = out.extra.get("T")
-        if T is not None:
-            rec.event(T, f"prescribed time T = {T:g} s reached")
-
-
 EX2 = Scenario(
     name="paper-ex2",
     summary="The paper's Example 2 (unmodeled dynamics): proposed controller, DSC and PPC baselines, ablations",
     config_type=Example2Config,
     run=run_example2,
-    record=record_example2,
+    record="scenarios.recording.paper:record_example2",
     controllers=CONTROLLERS,
     select_controller=lambda name: [f'controllers=["{name}"]'],
 )

@@ -215,60 +215,10 @@ def _ex1_comparison(metrics: dict, cfg: Example1Config) -> str:
     return " ".join(parts)
 
 
-def record_example1(out: RunOutput, path: Path, recording_id: str, spawn: bool) -> None:
-    """The signals of the paper's Fig. 1 for every σ̄ in one recording: x with ±ρ, u, ϑ̂; σ₁, σ₂; events."""
-    import rerun.blueprint as rrb
-
-    from scenarios.recording import Recording
-
-    keys = [k.split("/")[0] for k in out.timeseries if k.endswith("/t")]
-    bp = rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="/x", name="x(t) inside ±rho(t)"),
-                rrb.TimeSeriesView(origin="/u", name="control u(t)"),
-                row_shares=[3, 2],
-            ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="/theta_hat", name="estimate theta_hat(t)"),
-                rrb.TimeSeriesView(origin="/gains", name="sigma1(t), sigma2(t)"),
-                rrb.TextLogView(origin="/events", name="events"),
-                row_shares=[2, 2, 1],
-            ),
-        ),
-        rrb.TimePanel(timeline="sim_time"),
-        collapse_panels=True,
-    )
-    with Recording(path, "pptc-paper-ex1", recording_id, blueprint=bp, spawn=spawn) as rec:
-        for j, key in enumerate(keys):
-            ts = {name: out.timeseries[f"{key}/{name}"] for name in ("t", "x", "u", "rho", "theta_hat", "sigma1",
-                                                                     "sigma2")}
-            t = ts["t"]
-            color = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40)][j % 4]
-            rec.series(f"/x/sigma_bar_{key}", t, ts["x"], names=f"x, sigma_bar={key}", colors=[color])
-            rec.series(f"/u/sigma_bar_{key}", t, ts["u"], names=f"u, sigma_bar={key}", colors=[color])
-            rec.series(f"/theta_hat/sigma_bar_{key}", t, ts["theta_hat"], names=f"theta_hat, sigma_bar={key}",
-                       colors=[color])
-            rec.series(f"/gains/sigma_bar_{key}", t, np.column_stack([ts["sigma1"], ts["sigma2"]]),
-                       names=[f"sigma1, sigma_bar={key}", f"sigma2, sigma_bar={key}"], colors=[color, color])
-            if j == 0:
-                rec.funnel("/x/funnel", t, ts["rho"])
-            margin = 1.0 - np.abs(ts["x"]) / ts["rho"]
-            low = np.flatnonzero(margin < 0.05)
-            if low.size:
-                rec.event(t[low[0]], f"sigma_bar={key}: funnel margin below 5 % ({margin[low[0]]:.3f})", "warn")
-            m = out.metrics.get(key, {})
-            level = "info" if m.get("status") == "completed" else "error"
-            rec.event(t[-1], f"sigma_bar={key}: run finished, status {m.get('status')}", level)
-        T = out.extra.get("T")
-        if T is not None:
-            rec.event(T, f"prescribed time T = {T:g} s reached")
-
-
 EX1 = Scenario(
     name="paper-ex1",
     summary="The paper's Example 1: first-order plant, proposed controller for sigma_bar in {20, 30, 50, 100}",
     config_type=Example1Config,
     run=run_example1,
-    record=record_example1,
+    record="scenarios.recording.paper:record_example1",
 )

@@ -1,0 +1,315 @@
+r"""Control: one controller protocol and its four implementations (pptc, MRP feedback, adaptive DSC, PPC-exp).
+
+The protocol (:class:`AttitudeController`)
+-------------------------------------------
+A controller is a dynamical system sampled at the control period with a zero-order hold:
+
+* ``kernel(t, dt, est, ref, model, design, state, torque_out, signals_out)`` -- a numba function: from
+  the navigation estimate ``est`` (:class:`~scenarios.attitude.navigation.Estimate` as a tuple) and
+  the reference ``ref`` (3, 3) (rows σ_RN, ω_RN_R, ω̇_RN_R) at t, write the torque command (N, 3) and
+  the controller's signals (N, ``signals.size``), and advance ``state`` over [t, t + dt] in place;
+* ``params`` = (``model``, ``design``): what it knows of each spacecraft, (N, 9 + 4W) rows of
+  :func:`~scenarios.attitude.chains.nominal_model` (J0, the wheels' axes and spin inertias), and its
+  own numbers, a float vector;
+* ``signals`` -- the names and shapes of the signals per satellite, ``state_layout`` -- the names of
+  the state (both :class:`pptc.StateLayout`);
+* ``reset(t0, est, ref)`` -- the state at t0;
+* ``funnel`` -- its own funnel ρ(t) (a :class:`pptc.TimeFunction`: a breach ends the run), or None.
+
+:func:`step` runs one step from Python. The loop (:mod:`scenarios.attitude.loop`) composes the
+kernels with the sensors', the navigation's and the guidance's and never asks which controller it has.
+The chain controllers (pptc and the baselines) act on the chains of :mod:`scenarios.attitude.chains`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+from numba import njit
+
+import pptc
+from pptc._dsc_law import N_GAIN_ROWS as N_DSC_GAIN_ROWS
+from pptc._dsc_law import dsc_law_into
+from pptc._law import exp_euler_into, law_into
+from pptc._validate import positive
+from pptc.functions import SPEC_SIZE, time_signal
+from sat_model.attitude_kernels import cross_into
+from scenarios.attitude.chains import (
+    C_BAR,
+    D,
+    ERR_DOMEGA_RN_B,
+    ERR_OMEGA_BR_B,
+    ERR_OMEGA_RN_B,
+    ERR_SIGMA_BR,
+    S,
+    AttitudeChain,
+    as_kernel_estimate,
+    attitude_error_into,
+    chain_inputs_all,
+    chain_states,
+    known_all,
+    nominal_model,
+    nominal_row,
+    reference_array,
+    torques_all,
+    wheel_momentum_into,
+)
+from scenarios.attitude.guidance import AttitudeReference
+from scenarios.attitude.navigation import Estimate
+
+__all__ = ["AttitudeController", "DSCAttitude", "MRPFeedback", "PPTCAttitude", "step"]
+
+_OPTS = dict(cache=True, inline="always", error_model="numpy")
+
+
+# ----------------------------------------------------------------------------------------- the protocol
+@runtime_checkable
+class AttitudeController(Protocol):
+    """What the loop needs of a controller (see the module docstring)."""
+
+    name: str
+    kernel: object
+    signals: pptc.StateLayout
+    state_layout: pptc.StateLayout
+    funnel: pptc.TimeFunction | None
+
+    @property
+    def params(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def reset(self, t0: float, est: Estimate, ref: AttitudeReference) -> np.ndarray: ...
+
+
+def step(controller: AttitudeController, t: float, dt: float, est: Estimate, ref: AttitudeReference,
+         state: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """One control step from Python: (torque command (N, 3), the signals by name, the state at t + dt)."""
+    n_sat = np.shape(est.sigma_BN)[0]
+    cmd = np.empty((n_sat, 3))
+    sig = np.empty((n_sat, controller.signals.size))
+    new = np.array(state, dtype=float)
+    controller.kernel(float(t), float(dt), as_kernel_estimate(est), reference_array(ref), *controller.params, new,
+                      cmd, sig)
+    return cmd, dict(zip(controller.signals.names, controller.signals.unpack(sig), strict=True)), new
+
+
+class _Nominal:
+    """What every controller knows of the spacecraft: its :func:`~scenarios.attitude.chains.nominal_model` rows."""
+
+    design_vector: np.ndarray
+
+    def __init__(self, J0: np.ndarray, wheel_axes_B: np.ndarray | None, wheel_spin_inertia: np.ndarray | None):
+        self.model = nominal_model(J0, wheel_axes_B, wheel_spin_inertia)
+        self.n_sat = self.model.shape[0]
+
+    @property
+    def params(self) -> tuple[np.ndarray, np.ndarray]:
+        """(model, design): the kernel's parameters."""
+        return self.model, self.design_vector
+
+
+def _frozen(v) -> np.ndarray:
+    a = np.array(v, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+# ----------------------------------------------------------------------------------------- MRP feedback
+@njit(cache=True, error_model="numpy")
+def mrp_feedback_kernel(t, dt, est, ref, model, design, state, cmd, sig):
+    """τ = −K σ_BR − P ω_BR + J0(ω̇_RN_B − ω_BN × ω_RN_B) + ω_BN × (J0 ω_BN + h_w); design = (K, P)."""
+    sigma_BN, omega_BN_B, wheel = est
+    K, P = design[0], design[1]
+    err = np.empty((4, 3))
+    ff, wr, H, gyro, h = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for j in range(sigma_BN.shape[0]):
+        J0, G, Js = nominal_row(model[j], wheel.shape[1])
+        w = omega_BN_B[j]
+        attitude_error_into(sigma_BN[j], w, ref, err)
+        cross_into(w, err[ERR_OMEGA_RN_B], wr)
+        wheel_momentum_into(G, Js, wheel[j], h)
+        for i in range(3):
+            ff[i] = err[ERR_DOMEGA_RN_B, i] - wr[i]
+            H[i] = J0[i, 0] * w[0] + J0[i, 1] * w[1] + J0[i, 2] * w[2] + h[i]
+        cross_into(w, H, gyro)
+        for i in range(3):
+            cmd[j, i] = (-K * err[ERR_SIGMA_BR, i] - P * err[ERR_OMEGA_BR_B, i]
+                         + (J0[i, 0] * ff[0] + J0[i, 1] * ff[1] + J0[i, 2] * ff[2]) + gyro[i])
+
+
+class MRPFeedback(_Nominal):
+    """MRP feedback as flown (Schaub & Junkins, Analytical Mechanics of Space Systems, §8.4; Basilisk's
+    ``mrpFeedback`` without the integral term): gains K (N m) and P (N m s). No state, no funnel."""
+
+    name = "mrp-feedback"
+    kernel = staticmethod(mrp_feedback_kernel)
+    funnel = None
+
+    def __init__(self, K: float, P: float, J0: np.ndarray, wheel_axes_B=None, wheel_spin_inertia=None):
+        super().__init__(J0, wheel_axes_B, wheel_spin_inertia)
+        self.K, self.P = positive("K", K), positive("P", P)
+        self.design_vector = _frozen([self.K, self.P])
+        self.signals = pptc.StateLayout(fields=())
+        self.state_layout = pptc.StateLayout(fields=())
+
+    def reset(self, t0: float, est: Estimate, ref: AttitudeReference) -> np.ndarray:
+        return np.zeros(0)
+
+
+# ----------------------------------------------------------------------------------------- the chain controllers
+# Their design vector: the time_signal kinds of ρ, σ₁, σ₂, ε (−1 where unused: the baselines use only the
+# first, and −1 there means no funnel), the 4 specs (4 × SPEC_SIZE), the gains (rows × 2, row by row), then
+# the scalars of scenarios.attitude.chains (s, c̄, d, ψ̂₂₂ weight, Ῡ gain).
+_KINDS, _SPECS = 0, 4
+_GAINS = _SPECS + 4 * SPEC_SIZE
+
+
+@njit(**_OPTS)
+def _design_views(design, n_gain_rows):
+    """(kinds (4,), specs (4, SPEC_SIZE), gains (rows, 2), scalars (5,)) views of a design vector."""
+    o = _GAINS + 2 * n_gain_rows
+    return (design[_KINDS:_SPECS], design[_SPECS:_GAINS].reshape((4, SPEC_SIZE)),
+            design[_GAINS:o].reshape((n_gain_rows, 2)), design[o : o + 5])
+
+
+def _design_vector(kinds, specs, gains: np.ndarray, scalars: np.ndarray) -> np.ndarray:
+    k = np.full(4, -1.0)
+    k[: len(kinds)] = kinds
+    sp = np.zeros((4, SPEC_SIZE))
+    for i, spec in enumerate(specs):
+        sp[i] = spec
+    return _frozen(np.concatenate([k, sp.ravel(), np.asarray(gains, dtype=float).ravel(), scalars]))
+
+
+@njit(cache=True, error_model="numpy")
+def pptc_kernel(t, dt, est, ref, model, design, state, cmd, sig):
+    """The proposed law (:func:`pptc._law.law_into`) on the three chains of every satellite, exponential Euler
+    over the period (:func:`pptc._law.exp_euler_into`), then the torque map."""
+    kinds, specs, gains, scal = _design_views(design, 5)
+    n_sat = est[0].shape[0]
+    m = 3 * n_sat
+    err = np.empty((n_sat, 4, 3))
+    x = np.empty((m, 2))
+    chain_inputs_all(est, ref, err, x)
+    rho, drho = time_signal(int(kinds[0]), specs[0], t)
+    sigma1, _ = time_signal(int(kinds[1]), specs[1], t)
+    sigma2, _ = time_signal(int(kinds[2]), specs[2], t)
+    eps, _ = time_signal(int(kinds[3]), specs[3], t)
+    o_r = 4 * m  # state blocks: alpha_c (m, 1), theta_hat (m, 2), gamma_hat (m, 1), r (m, 1)
+    phi_sq, psi, ups = np.empty((m, 2)), np.empty((m, 2)), np.empty(m)
+    known_all(x, state, o_r, scal, phi_sq, psi, ups)
+    zeros = np.zeros(m)  # y_d = ẏ_d = 0: the chains regulate the error
+    u, deriv, decay, e, lam = np.empty(m), np.empty(state.size), np.empty(state.size), np.empty(m), np.empty(m)
+    z, varphi, omega, alpha = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 1)), np.empty((m, 1))
+    law_into(rho, drho, sigma1, sigma2, eps, x, zeros, zeros, state, phi_sq, psi, ups, gains, scal[S], 1,
+             scal[C_BAR], scal[D], False, u, deriv, decay, e, z, omega, alpha, varphi, lam)
+    exp_euler_into(state, deriv, decay, dt)
+    torques_all(est, err, u, model, cmd)
+    for j in range(n_sat):  # signals: z (3, 2), omega (3, 1), theta_hat (3, 2), gamma_hat (3, 1), r, u, σ₁, σ₂
+        row = sig[j]
+        for i in range(3):
+            k = 3 * j + i
+            row[2 * i], row[2 * i + 1] = z[k, 0], z[k, 1]
+            row[6 + i] = omega[k, 0]
+            row[9 + 2 * i], row[10 + 2 * i] = state[m + 2 * k], state[m + 2 * k + 1]
+            row[15 + i] = state[3 * m + k]
+            row[18 + i] = state[o_r + k]
+            row[21 + i] = u[k]
+        row[24], row[25] = sigma1, sigma2
+
+
+_PPTC_SIGNALS = (("z", (3, 2)), ("omega", (3, 1)), ("theta_hat", (3, 2)), ("gamma_hat", (3, 1)), ("r", (3,)),
+                 ("u", (3,)), ("sigma1", ()), ("sigma2", ()))
+
+
+class PPTCAttitude(_Nominal):
+    """The proposed controller (:class:`pptc.PPTCController`) on the three attitude chains of N satellites.
+
+    The chains of satellite k are rows 3k, 3k+1, 3k+2 of the controller (m = 3N), which regulates
+    the error itself (y_d = 0 on every axis). It is sampled at the control period with a zero-order
+    hold (exponential Euler, as :meth:`pptc.PPTCController.advance`).
+    """
+
+    name = "pptc"
+    kernel = staticmethod(pptc_kernel)
+
+    def __init__(self, design: pptc.PPTCDesign, chain: AttitudeChain, J0: np.ndarray,
+                 wheel_axes_B=None, wheel_spin_inertia=None):
+        super().__init__(J0, wheel_axes_B, wheel_spin_inertia)
+        if not isinstance(chain, AttitudeChain):
+            raise TypeError(f"chain must be an AttitudeChain, got {chain!r}")
+        self.design, self.chain = design, chain
+        m = 3 * self.n_sat
+        self.law = pptc.PPTCController(chain.strict_feedback(), design, pptc.ConstantReference((0.0,) * m),
+                                       n_chains=m)
+        self.funnel = design.funnel
+        self.state_layout = self.law.layout
+        self.signals = pptc.StateLayout(fields=_PPTC_SIGNALS)
+        la = self.law.law_arguments()
+        self.design_vector = _design_vector(la.kinds, la.specs, la.gains, chain.scalars(la.scale))
+
+    def reset(self, t0: float, est: Estimate, ref: AttitudeReference) -> np.ndarray:
+        """α^c(0) = α(0), ϑ̂(0) = γ̂(0) = r(0) = 0 (raises ValueError when |e(0)| ≥ ρ(0))."""
+        return self.law.initial_state(t0, chain_states(est, ref))
+
+
+@njit(cache=True, error_model="numpy")
+def dsc_kernel(t, dt, est, ref, model, design, state, cmd, sig):
+    """The baselines' law (:func:`pptc._dsc_law.dsc_law_into`) per axis, exponential Euler, then the torque map."""
+    kinds, specs, gains, scal = _design_views(design, N_DSC_GAIN_ROWS)
+    n_sat = est[0].shape[0]
+    m = 3 * n_sat
+    err = np.empty((n_sat, 4, 3))
+    x = np.empty((m, 2))
+    chain_inputs_all(est, ref, err, x)
+    ppc = kinds[0] >= 0  # the exponential-funnel PPC; −1: the conventional DSC, without a funnel
+    rho, drho = time_signal(int(kinds[0]), specs[0], t) if ppc else (math.nan, 0.0)
+    o_r = 3 * m  # state blocks: alpha_c (m, 1), theta_hat (m, 2), gamma_hat (m, 0), r (m, 1)
+    phi_sq, psi, ups = np.empty((m, 2)), np.empty((m, 2)), np.empty(m)
+    known_all(x, state, o_r, scal, phi_sq, psi, ups)
+    zeros = np.zeros(m)
+    u, deriv, decay, e, lam = np.empty(m), np.empty(state.size), np.empty(state.size), np.empty(m), np.empty(m)
+    z, varphi, omega, alpha = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 1)), np.empty((m, 1))
+    dsc_law_into(rho, drho, ppc, x, zeros, zeros, state, phi_sq, psi, ups, gains, 1, scal[C_BAR], scal[D], False,
+                 u, deriv, decay, e, z, omega, alpha, varphi, lam)
+    exp_euler_into(state, deriv, decay, dt)
+    torques_all(est, err, u, model, cmd)
+    for j in range(n_sat):  # signals: z (3, 2), omega (3, 1), theta_hat (3, 2), r, u
+        row = sig[j]
+        for i in range(3):
+            k = 3 * j + i
+            row[2 * i], row[2 * i + 1] = z[k, 0], z[k, 1]
+            row[6 + i] = omega[k, 0]
+            row[9 + 2 * i], row[10 + 2 * i] = state[m + 2 * k], state[m + 2 * k + 1]
+            row[15 + i] = state[o_r + k]
+            row[18 + i] = u[k]
+
+
+_DSC_SIGNALS = (("z", (3, 2)), ("omega", (3, 1)), ("theta_hat", (3, 2)), ("r", (3,)), ("u", (3,)))
+
+
+class DSCAttitude(_Nominal):
+    """A baseline of :mod:`pptc.baselines` per axis on the same chains and knowledge as :class:`PPTCAttitude`:
+    the conventional adaptive DSC (``design.funnel`` None: no funnel of its own) or the exponential-funnel
+    PPC (its funnel stops the run when breached)."""
+
+    kernel = staticmethod(dsc_kernel)
+
+    def __init__(self, design: pptc.DSCDesign, chain: AttitudeChain, J0: np.ndarray,
+                 wheel_axes_B=None, wheel_spin_inertia=None):
+        super().__init__(J0, wheel_axes_B, wheel_spin_inertia)
+        if not isinstance(chain, AttitudeChain):
+            raise TypeError(f"chain must be an AttitudeChain, got {chain!r}")
+        self.design, self.chain = design, chain
+        m = 3 * self.n_sat
+        self.law = pptc.AdaptiveDSC(chain.strict_feedback(), design, pptc.ConstantReference((0.0,) * m), n_chains=m)
+        self.name = "ppc-exp" if design.funnel is not None else "dsc"
+        self.funnel = design.funnel
+        self.state_layout = self.law.layout
+        self.signals = pptc.StateLayout(fields=_DSC_SIGNALS)
+        kinds, specs = ([design.funnel.spec[0]], [design.funnel.spec[1]]) if design.funnel is not None else ([], [])
+        self.design_vector = _design_vector(kinds, specs, self.law.gains, chain.scalars(1.0))
+
+    def reset(self, t0: float, est: Estimate, ref: AttitudeReference) -> np.ndarray:
+        """α^c(0) = α(0), ϑ̂(0) = r(0) = 0 (PPC: raises ValueError when |e(0)| ≥ ρ(0))."""
+        return self.law.initial_state(t0, chain_states(est, ref))

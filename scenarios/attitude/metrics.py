@@ -1,0 +1,185 @@
+r"""Metrics of an attitude run, accumulated at every control step in compiled code, and the results table.
+
+The loop calls :func:`accumulate` for every satellite and control step (the true attitude, the
+funnel ratio, the torques, the panels and wheels), so a Monte Carlo batch needs no time series at all;
+:func:`finalize` turns the accumulators into the metrics of ``summary.json`` (``docs/attitude.md``,
+"Metrics"). The tests compute every metric again from the logged series with numpy.
+
+Samples are the control steps k = 0, 1, … at t_k = k·dt up to the last one kept (the step at which a
+satellite stopped is kept). "After T" means t_k ≥ T − 1e-9; "at T" is the sample nearest T.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["ATTITUDE_HEADER", "MetricsSetup", "accumulate", "attitude_table", "finalize", "new_accumulators"]
+
+# Columns of the accumulators (N, N_ACC).
+(ERR_AT_T, MAX_ERR_AFTER_T, FINAL_ERR, LAST_ABOVE_1, LAST_ABOVE_0P1, LAST_ABOVE_0P01, MIN_MARGIN, BREACHED, PEAK_TAU,
+ PEAK_TAU_CMD, TAU_SQ, TV, PREV_X, PREV_Y, PREV_Z, PEAK_PANEL, RESIDUAL_PANEL, PEAK_WHEEL, PEAK_CMD_FINITE,
+ CLIPPED_STEPS, N_KEPT) = range(21)
+N_ACC = 21
+_LEVELS = (1.0, 0.1, 0.01)  # deg, the "time below" levels (columns LAST_ABOVE_*)
+
+
+def new_accumulators(n_sat: int) -> np.ndarray:
+    acc = np.zeros((n_sat, N_ACC))
+    acc[:, ERR_AT_T] = math.nan
+    acc[:, MAX_ERR_AFTER_T] = -math.inf
+    acc[:, (LAST_ABOVE_1, LAST_ABOVE_0P1, LAST_ABOVE_0P01)] = -1.0
+    acc[:, MIN_MARGIN] = math.inf
+    acc[:, RESIDUAL_PANEL] = -math.inf
+    return acc
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _nanmax(a, v):
+    """max that keeps NaN once seen (as numpy's max over an array with a NaN)."""
+    if math.isnan(a) or math.isnan(v):
+        return math.nan
+    return max(a, v)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def accumulate(acc, k, k_at_T, k_after_T, err_deg, ratio_max, tau, tau_cmd, clipped, panel_angle, wheel_speed):
+    """Add control step k of one satellite: pointing error (deg), max_i |e_i|/ρ, the applied and commanded
+    torques (3,), whether a limit cut the command, hinge angles (P,), wheel speeds (W,)."""
+    if k == k_at_T:
+        acc[ERR_AT_T] = err_deg
+    after = k >= k_after_T
+    if after:
+        acc[MAX_ERR_AFTER_T] = max(acc[MAX_ERR_AFTER_T], err_deg)
+    acc[FINAL_ERR] = err_deg
+    for c, level in ((LAST_ABOVE_1, 1.0), (LAST_ABOVE_0P1, 0.1), (LAST_ABOVE_0P01, 0.01)):
+        if err_deg >= level:
+            acc[c] = k
+    acc[MIN_MARGIN] = min(acc[MIN_MARGIN], 1.0 - ratio_max)
+    if ratio_max >= 1.0:
+        acc[BREACHED] = 1.0
+    finite = True
+    sq = 0.0
+    for i in range(3):
+        acc[PEAK_TAU] = max(acc[PEAK_TAU], abs(tau[i]))
+        acc[PEAK_TAU_CMD] = _nanmax(acc[PEAK_TAU_CMD], abs(tau_cmd[i]))
+        finite = finite and math.isfinite(tau_cmd[i])
+        sq += tau[i] * tau[i]
+        if k > 0:
+            acc[TV] += abs(tau[i] - acc[PREV_X + i])
+        acc[PREV_X + i] = tau[i]
+    acc[TAU_SQ] += sq
+    if finite:
+        for i in range(3):
+            acc[PEAK_CMD_FINITE] = max(acc[PEAK_CMD_FINITE], abs(tau_cmd[i]))
+        if clipped:
+            acc[CLIPPED_STEPS] += 1.0
+    for i in range(panel_angle.size):
+        a = abs(panel_angle[i])
+        acc[PEAK_PANEL] = max(acc[PEAK_PANEL], a)
+        if after:
+            acc[RESIDUAL_PANEL] = max(acc[RESIDUAL_PANEL], a)
+    for i in range(wheel_speed.size):
+        acc[PEAK_WHEEL] = max(acc[PEAK_WHEEL], abs(wheel_speed[i]))
+    acc[N_KEPT] = k + 1
+
+
+class MetricsSetup:
+    """What :func:`finalize` needs of the run: the control period, T, the sample indices at and after T, the
+    targets and the actuator's size (panels, wheels)."""
+
+    def __init__(self, dt: float, T: float, n_steps: int, precision_deg: float, margin_target: float,
+                 torque_limit: float, n_panels: int, n_wheels: int):
+        self.dt, self.T = float(dt), float(T)
+        t = np.arange(n_steps) * self.dt
+        self.k_at_T = int(np.argmin(np.abs(t - self.T)))
+        after = np.flatnonzero(t >= self.T - 1e-9)
+        self.k_after_T = int(after[0]) if after.size else n_steps
+        self.precision_deg, self.margin_target = float(precision_deg), float(margin_target)
+        self.torque_limit = float(torque_limit)
+        self.n_panels, self.n_wheels = int(n_panels), int(n_wheels)
+
+
+def _time_below(last_above: float, n_kept: int, dt: float) -> float | None:
+    """First time after which the error stays below a level (None if it never settles, or nothing was kept)."""
+    if n_kept == 0 or last_above == n_kept - 1:
+        return None
+    return 0.0 if last_above < 0 else (int(last_above) + 1) * dt
+
+
+def _num(v: float) -> float | None:
+    return None if not math.isfinite(v) else float(v)
+
+
+def finalize(acc: np.ndarray, setup: MetricsSetup) -> dict:
+    """The metrics of one satellite from its accumulators (``summary.json`` → ``metrics``)."""
+    n = int(acc[N_KEPT])
+    dt = setup.dt
+    reached = n > 0 and (n - 1) * dt >= setup.T - 1e-9
+    after = n > setup.k_after_T
+    m = {
+        "pointing_error_at_T_deg": float(acc[ERR_AT_T]) if reached else None,
+        "max_pointing_error_after_T_deg": float(acc[MAX_ERR_AFTER_T]) if after else None,
+        "final_pointing_error_deg": float(acc[FINAL_ERR]) if n else None,
+        "time_below_1deg_s": _time_below(acc[LAST_ABOVE_1], n, dt),
+        "time_below_0p1deg_s": _time_below(acc[LAST_ABOVE_0P1], n, dt),
+        "time_below_0p01deg_s": _time_below(acc[LAST_ABOVE_0P01], n, dt),
+        "funnel_margin_min": float(acc[MIN_MARGIN]) if n else None,
+        "funnel_breached": bool(acc[BREACHED]),
+        "peak_torque_Nm": float(acc[PEAK_TAU]) if n else None,
+        "peak_torque_cmd_Nm": float(acc[PEAK_TAU_CMD]) if n else None,
+        "torque_energy": float(acc[TAU_SQ] * dt),  # ∫‖τ‖² dt, exact for a zero-order hold
+        "torque_total_variation": float(acc[TV]),
+        "peak_panel_deflection_rad": float(acc[PEAK_PANEL]),
+        "residual_vibration_rad": float(acc[RESIDUAL_PANEL]) if after and setup.n_panels else None,
+        "peak_wheel_speed_rad_s": float(acc[PEAK_WHEEL]) if n and setup.n_wheels else None,
+        "peak_commanded_torque_Nm": float(acc[PEAK_CMD_FINITE]) if n else None,
+        "saturated_time_s": float(acc[CLIPPED_STEPS] * dt),
+        "sim_time_s": (n - 1) * dt if n else 0.0,
+    }
+    if m["peak_torque_cmd_Nm"] is not None and math.isnan(m["peak_torque_cmd_Nm"]):
+        m["peak_torque_cmd_Nm"] = None
+    prec = m["max_pointing_error_after_T_deg"]
+    margin = m["funnel_margin_min"]
+    m["targets"] = {
+        "funnel_kept": {"value": not m["funnel_breached"], "met": bool(not m["funnel_breached"] and reached)},
+        "funnel_margin": {"value": margin, "limit": setup.margin_target,
+                          "met": bool(margin is not None and margin >= setup.margin_target)},
+        "precision_after_T": {"value": prec, "limit": setup.precision_deg,
+                              "met": bool(prec is not None and prec <= setup.precision_deg)},
+        # the applied torque is saturated by construction: the target is that no command needed it
+        "torque_within_limit": {"value": m["peak_torque_cmd_Nm"], "limit": setup.torque_limit,
+                                "met": bool(n > 0 and m["peak_torque_cmd_Nm"] is not None
+                                            and math.isfinite(m["peak_torque_cmd_Nm"]) and acc[CLIPPED_STEPS] == 0)},
+    }
+    return m
+
+
+ATTITUDE_HEADER = (
+    ("controller", "", 14), ("err@T", "deg", 10), ("max err>T", "deg", 10), ("t<1°", "s", 7), ("t<0.1°", "s", 7),
+    ("t<0.01°", "s", 7), ("margin", "", 7), ("peak τ", "N m", 8), ("∫τ²dt", "N²m²s", 10), ("TV(τ)", "N m", 9),
+    ("panel pk", "rad", 9), ("resid", "rad", 9),
+)
+
+
+def attitude_table(rows: dict[str, dict]) -> str:
+    """One line per controller: the pointing, funnel, torque and panel metrics, with units in the header."""
+
+    def f(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    names = " ".join(f"{n:<{w}}" if i == 0 else f"{n:>{w}}" for i, (n, _, w) in enumerate(ATTITUDE_HEADER))
+    units = " ".join(f"{'':<{w}}" if i == 0 else f"{('[' + u + ']') if u else '':>{w}}"
+                     for i, (_, u, w) in enumerate(ATTITUDE_HEADER))
+    lines = [names, units]
+    for name, m in rows.items():
+        lines.append(
+            f"{name:<14} {f(m['pointing_error_at_T_deg'], '10.3e')} {f(m['max_pointing_error_after_T_deg'], '10.3e')}"
+            f" {f(m['time_below_1deg_s'], '7.2f')} {f(m['time_below_0p1deg_s'], '7.2f')}"
+            f" {f(m['time_below_0p01deg_s'], '7.2f')} {f(m['funnel_margin_min'], '7.3f')}"
+            f" {f(m['peak_torque_Nm'], '8.2f')} {m['torque_energy']:>10.4g} {m['torque_total_variation']:>9.4g}"
+            f" {m['peak_panel_deflection_rad']:>9.2e} {f(m['residual_vibration_rad'], '9.2e')}"
+        )
+    return "\n".join(lines)

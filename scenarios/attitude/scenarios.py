@@ -1,0 +1,408 @@
+r"""The attitude scenarios: ``slew`` (60° about +z_B), ``slew3d`` (120° about (1,1,1)/√3), ``track`` (a scan).
+
+A scenario config (:class:`SlewConfig` and its subclasses) owns the maneuver and the controller; the
+spacecraft file owns the spacecraft (its sensors, disturbance and actuator included), which a
+scenario changes only through ``spacecraft.overrides`` (keys of the file, listed in config.toml and
+summary.json) and ``uncertainty`` (the true spacecraft against the controller's model).
+
+:func:`build` makes the GNC boxes from a config (every check that can be made from the inputs, in the
+user's units, before anything runs: a :class:`scenarios.config.ConfigError`), :func:`run_batch` runs N
+satellites through :class:`scenarios.attitude.loop.AttitudeLoop`, and :func:`run_attitude` is the
+scenario run of the command line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+import pptc
+from sat_model.mjcf import PhysicsOptions
+from sat_model.params import SatelliteParams, load_satellite_params
+from sat_model.satellite import SatelliteBatch
+from scenarios.attitude.chains import AttitudeChain
+from scenarios.attitude.control import AttitudeController, DSCAttitude, MRPFeedback, PPTCAttitude
+from scenarios.attitude.guidance import GroundScan, Guidance, SmoothEigenaxisSlew, StepReference
+from scenarios.attitude.loop import AttitudeLoop, AttitudeResult
+from scenarios.attitude.metrics import MetricsSetup, attitude_table
+from scenarios.attitude.navigation import PassThrough
+from scenarios.config import ConfigError
+from scenarios.registry import RunContext, RunOutput, Scenario
+
+__all__ = [
+    "CONFIGS",
+    "CONTROLLERS",
+    "SLEW",
+    "SLEW3D",
+    "TRACK",
+    "Built",
+    "ControllerConfig",
+    "Slew3DConfig",
+    "SlewConfig",
+    "TrackConfig",
+    "build",
+    "build_controller",
+    "run_attitude",
+    "run_batch",
+    "spacecraft_params",
+]
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+DEG = math.pi / 180.0
+
+
+# ----------------------------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class PhysicsConfig:
+    integrator: Literal["RK4", "implicitfast", "Euler", "implicit"] = "RK4"  # MuJoCo integrator
+    timestep: float = 1e-3  # s, physics step
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    period: float = 0.01  # s, zero-order hold; a multiple of physics.timestep, 1 ms to 100 ms
+
+
+@dataclass(frozen=True)
+class ReferenceConfig:
+    # smooth: septic eigen-axis profile to the target; step: the target from t = 0;
+    # scan: a two-axis ground-target scan [RN] = M_y(θ(t)) M_z(ψ(t)), ψ = A_z(1 − cos Ω_z t), θ = A_y(1 − cos Ω_y t)
+    profile: Literal["smooth", "step", "scan"] = "smooth"  # smooth (septic eigen-axis) | step | scan
+    angle_deg: float = 60.0  # deg, slew angle
+    axis: tuple[float, ...] = (0.0, 0.0, 1.0)  # slews: rotation axis in N (= B at t = 0)
+    duration: float = 25.0  # s, smooth profile only; must end before controller.T
+    scan_amplitude_deg: tuple[float, ...] = (3.0, 5.0)  # (A_y, A_z), scan only
+    scan_frequency: tuple[float, ...] = (0.15, 0.1)  # (Ω_y, Ω_z) rad/s: peak rates ≈ 0.45°/s and 0.5°/s
+
+    def guidance(self) -> Guidance:
+        """The reference of this profile (angles converted to rad)."""
+        if self.profile == "scan":
+            return GroundScan(amplitude=tuple(a * DEG for a in self.scan_amplitude_deg),
+                              frequency=tuple(self.scan_frequency))
+        if self.profile == "smooth":
+            return SmoothEigenaxisSlew(axis=tuple(self.axis), angle=self.angle_deg * DEG, duration=self.duration)
+        return StepReference(axis=tuple(self.axis), angle=self.angle_deg * DEG)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Controller choice and gains. Funnel values are per axis, in degrees of x₁ = 4σ_BR ≈ angle."""
+
+    kind: Literal["pptc", "mrp-feedback", "dsc", "ppc-exp"] = "pptc"  # the controller
+    K: float = 150.0  # N m, MRP feedback (uses the 40 N m budget on the 60° step)
+    P: float = 400.0  # N m s, MRP feedback
+    T: float = 30.0  # s, prescribed time
+    rho_0_deg: float = 1.0  # deg, funnel ρ(0) per axis (eq:mu with μ₀ = ρ₀)
+    rho_T_deg: float = 0.005  # deg, funnel ρ(t ≥ T) per axis: √3·ρ_T bounds the pointing error after T
+    upsilon_rho: float = 1.0  # υ_ρ, shape of ρ(t)
+    sigma_bar: float = 4.0  # σ̄ > 1, final value of the rate function σ₁
+    upsilon_sigma: float = 1.0  # υ_σ, shape of σ₁(t)
+    varsigma_z: tuple[float, ...] = (0.6, 3.0)  # (ς_z1 > 1/2, ς_z2), 1/s: outer and inner loop gains
+    varsigma_omega: float = 1.0  # ς_ω, 1/s, filter gain (eq:filter1)
+    iota_theta: tuple[float, ...] = (0.05, 0.05)  # ι_ϑ per step, adaptation gains (eq:theta1, eq:thetan)
+    iota_gamma: float = 0.1  # ι_γ, adaptation gain (eq:gamma1)
+    epsilon_rate: float = 0.3  # 1/s, ε(t) = ε_min + (1 − ε_min) e^{−a t}
+    epsilon_floor: float = 1e-3  # 0: the paper's pure exponential (chatters once ε is tiny)
+    g2_lower: float = 0.75  # lower bound of g₂ = (B J⁻¹ J0 B⁻¹)_ii; covers inertia_scale ≥ 0.75
+    state_unit_deg: float = 0.005  # the chains see x̃ = x / unit (s = 1/unit): ρ̃_T = 1 keeps the Young terms O(1)
+    r_decay: float = 0.5  # c̄ of the dynamic signal ṙ = −c̄ r + r_gain·x₁² + r_offset (panels as ξ)
+    r_gain: float = 1.0  # 1/(s rad²), Ῡ(x₁) = r_gain·x₁²
+    r_offset: float = 1e-3  # 1/s, d
+    psi_r_weight: float = 1.0  # ψ̂₂₂(r) = psi_r_weight·r
+    # baselines on the same chains (pptc.baselines.AdaptiveDSC, x in rad): dsc = conventional adaptive DSC,
+    # ppc-exp = the same with s₁ = atanh(e/ρ) and ρ = (ρ₀ − ρ_T)e^{−lt} + ρ_T, l = −ln(0.01)/T
+    dsc_k: tuple[float, ...] = (0.6, 3.0)  # 1/s, constant gains k₁, k₂ (dsc); ppc-exp uses k₁·ρ_T (rad)
+    dsc_a: tuple[float, ...] = (1.0, 1.0)  # Young's constants a_i of the adaptive bound
+    dsc_tau: float = 0.05  # s, linear filter time constant τ
+    dsc_iota: tuple[float, ...] = (0.05, 0.05)  # adaptation gains ι_i
+    dsc_sigma: tuple[float, ...] = (0.1, 0.1)  # 1/s, standard (constant) σ-modification
+    dsc_eta: tuple[float, ...] = (1e-3, 1e-3)  # η_i of the robust terms ν tanh(κ s ν/η)
+
+    def pptc_design(self) -> pptc.PPTCDesign:
+        """The paper's design in SI units (rad): also the yardstick funnel of the controllers without one."""
+        eps = (pptc.FlooredExponentialEpsilon(rate=self.epsilon_rate, floor=self.epsilon_floor)
+               if self.epsilon_floor > 0 else pptc.ExponentialEpsilon(rate=self.epsilon_rate))
+        return pptc.PPTCDesign.paper(
+            T=self.T, rho_0=self.rho_0_deg * DEG, rho_T=self.rho_T_deg * DEG, sigma_bar=self.sigma_bar,
+            upsilon_sigma=self.upsilon_sigma, upsilon_rho=self.upsilon_rho, epsilon=eps,
+            varsigma_z=tuple(self.varsigma_z), varsigma_omega=self.varsigma_omega, iota_theta=tuple(self.iota_theta),
+            iota_gamma=self.iota_gamma, state_scale=1.0 / (self.state_unit_deg * DEG))
+
+    def chain(self) -> AttitudeChain:
+        return AttitudeChain(g2_lower=self.g2_lower, r_decay=self.r_decay, r_gain=self.r_gain,
+                             r_offset=self.r_offset, psi_r_weight=self.psi_r_weight)
+
+    def dsc_design(self) -> pptc.DSCDesign:
+        """The conventional DSC (kind dsc) or the exponential-funnel PPC (kind ppc-exp)."""
+        k = tuple(self.dsc_k)
+        funnel = None
+        if self.kind == "ppc-exp":
+            rho_0, rho_T = self.rho_0_deg * DEG, self.rho_T_deg * DEG
+            funnel = pptc.ExponentialFunnel(rho_0=rho_0, rho_inf=rho_T, rate=-math.log(0.01) / self.T)
+            k = (k[0] * rho_T, k[1])  # s₁ = atanh(e/ρ) is dimensionless: α₁ = −k₁ s₁ needs a rate scale
+        report = None if funnel else self.pptc_design().funnel
+        return pptc.DSCDesign(k=k, a=tuple(self.dsc_a), tau=self.dsc_tau, iota=tuple(self.dsc_iota),
+                              sigma=tuple(self.dsc_sigma), eta=tuple(self.dsc_eta), funnel=funnel, report_funnel=report)
+
+
+def _pptc(c: ControllerConfig, model: dict) -> AttitudeController:
+    return PPTCAttitude(c.pptc_design(), c.chain(), **model)
+
+
+def _mrp(c: ControllerConfig, model: dict) -> AttitudeController:
+    return MRPFeedback(c.K, c.P, **model)
+
+
+def _dsc(c: ControllerConfig, model: dict) -> AttitudeController:
+    return DSCAttitude(c.dsc_design(), c.chain(), **model)
+
+
+# the one place a controller kind becomes a controller
+CONTROLLERS = {"pptc": _pptc, "mrp-feedback": _mrp, "dsc": _dsc, "ppc-exp": _dsc}
+
+
+@dataclass(frozen=True)
+class SpacecraftConfig:
+    """The true spacecraft: a file, with some of its keys replaced for this scenario."""
+
+    file: str = "default_spacecraft.toml"  # spacecraft TOML: a path, or a file in scenarios/configs/
+    # keys of the file replaced for this scenario, each "table.key = TOML value" (a panel is panels[i]):
+    # e.g. ["actuator.torque_limit = [20.0, 20.0, 20.0]", "sensors.gyro.noise_std = 1e-5"]
+    overrides: tuple[str, ...] = ()
+
+    def path(self) -> Path:
+        p = Path(self.file).expanduser()
+        return p if p.is_absolute() or p.exists() else CONFIGS / self.file
+
+
+@dataclass(frozen=True)
+class UncertaintyConfig:
+    inertia_scale: tuple[float, ...] = (1.0, 1.0, 1.0)  # J0 = J_locked · diag(inertia_scale): the controller's model
+    panel_stiffness_scale: float = 1.0  # true panel stiffness = the file's × this (the controller ignores panels)
+
+
+def _finite(key: str, v) -> None:
+    vals = v if isinstance(v, tuple) else (v,)
+    if not all(isinstance(x, float | int) and math.isfinite(x) for x in vals):
+        raise ValueError(f"{key} must be finite, got {list(vals) if isinstance(v, tuple) else v}")
+
+
+@dataclass(frozen=True)
+class SlewConfig:
+    """A rest-to-rest slew of the default flexible spacecraft (SI units, angles in degrees where named _deg)."""
+
+    t_final: float = 60.0  # s
+    spacecraft: SpacecraftConfig = field(default_factory=SpacecraftConfig)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    precision_deg: float = 0.01  # target: pointing error for all t ≥ T
+    margin_target: float = 0.1  # target: funnel_margin_min
+
+    def __post_init__(self):
+        for section in ("", "physics", "control", "reference", "controller", "uncertainty"):
+            obj = getattr(self, section) if section else self
+            for f in dataclasses.fields(obj):
+                v = getattr(obj, f.name)
+                if isinstance(v, float | int) and not isinstance(v, bool) or (
+                        isinstance(v, tuple) and v and all(isinstance(x, float | int) for x in v)):
+                    _finite(f"{section + '.' if section else ''}{f.name}", v)
+        self._check_ranges()
+
+    def _check_ranges(self) -> None:
+        if not self.t_final > 0:
+            raise ValueError(f"t_final must be > 0, got {self.t_final}")
+        if not self.physics.timestep > 0:
+            raise ValueError(f"physics.timestep must be > 0, got {self.physics.timestep}")
+        p, h = self.control.period, self.physics.timestep
+        if not 1e-3 - 1e-12 <= p <= 0.1 + 1e-12:
+            raise ValueError(f"control.period must be in [0.001, 0.1] s, got {p}")
+        if abs(p / h - round(p / h)) > 1e-9 or round(p / h) < 1:
+            raise ValueError(f"control.period must be a whole multiple of physics.timestep={h}, got {p}")
+        r = self.reference
+        if len(r.scan_amplitude_deg) != 2 or len(r.scan_frequency) != 2:
+            raise ValueError("reference.scan_amplitude_deg and reference.scan_frequency must have 2 entries (y, z)")
+        if len(r.axis) != 3 or not np.linalg.norm(r.axis) > 0:
+            raise ValueError(f"reference.axis must be a non-zero 3-vector, got {list(r.axis)}")
+        u = self.uncertainty
+        if len(u.inertia_scale) != 3 or not all(x > 0 for x in u.inertia_scale):
+            raise ValueError(f"uncertainty.inertia_scale must be 3 positive factors, got {list(u.inertia_scale)}")
+        if not u.panel_stiffness_scale > 0:
+            raise ValueError(f"uncertainty.panel_stiffness_scale must be > 0, got {u.panel_stiffness_scale}")
+        c = self.controller
+        if not self.t_final > c.T:
+            raise ValueError(f"t_final must be > controller.T = {c.T}, got {self.t_final}")
+        if r.profile == "smooth" and not 0 < r.duration <= c.T:
+            raise ValueError(f"reference.duration must be in (0, controller.T = {c.T}], got {r.duration}")
+        if len(c.varsigma_z) != 2 or len(c.iota_theta) != 2:
+            raise ValueError("controller.varsigma_z and controller.iota_theta must have 2 entries (x1 and x2 steps)")
+        if not self.precision_deg > 0:
+            raise ValueError(f"precision_deg must be > 0, got {self.precision_deg}")
+        if not self.margin_target < 1:
+            raise ValueError(f"margin_target must be < 1 (the margin 1 − |e|/ρ is below 1), got {self.margin_target}")
+
+
+@dataclass(frozen=True)
+class Slew3DConfig(SlewConfig):
+    """A 120° rest-to-rest rotation about (1, 1, 1)/√3, prescribed time T = 50 s."""
+
+    t_final: float = 80.0
+    reference: ReferenceConfig = field(
+        default_factory=lambda: ReferenceConfig(angle_deg=120.0, axis=(1.0, 1.0, 1.0), duration=40.0))
+    controller: ControllerConfig = field(default_factory=lambda: ControllerConfig(T=50.0))
+
+
+@dataclass(frozen=True)
+class TrackConfig(SlewConfig):
+    """A two-axis ground-target scan with rates near 0.5°/s, prescribed time T = 30 s."""
+
+    t_final: float = 60.0
+    reference: ReferenceConfig = field(default_factory=lambda: ReferenceConfig(profile="scan"))
+
+
+# ----------------------------------------------------------------------------------------- building
+def spacecraft_params(cfg: SlewConfig, seed: int) -> SatelliteParams:
+    """The true spacecraft: the file with ``spacecraft.overrides``, the panel stiffness × its uncertainty, and the
+    run's seed as the sensor-noise seed."""
+    path = cfg.spacecraft.path()
+    if not path.is_file():
+        raise ConfigError(f"spacecraft.file = {cfg.spacecraft.file!r}: no such file ({path})")
+    try:
+        p = load_satellite_params(path, cfg.spacecraft.overrides)
+    except (ValueError, TypeError, FileNotFoundError) as exc:
+        raise ConfigError(f"spacecraft: {exc}") from None
+    k = cfg.uncertainty.panel_stiffness_scale
+    panels = tuple(dataclasses.replace(pan, stiffness=pan.stiffness * k) for pan in p.panels)
+    return dataclasses.replace(p, panels=panels, sensors=dataclasses.replace(p.sensors, seed=int(seed)))
+
+
+def _wheels(params: list[SatelliteParams]) -> dict:
+    if not params[0].wheels:
+        return {}
+    return {"wheel_axes_B": np.stack([p.actuator.axes_B for p in params]),
+            "wheel_spin_inertia": np.array([[w.spin_inertia for w in p.wheels] for p in params])}
+
+
+def build_controller(c: ControllerConfig, J0: np.ndarray, params: list[SatelliteParams]) -> AttitudeController:
+    """The controller of ``c.kind`` for N spacecraft with nominal inertias J0 (N, 3, 3) (their wheels from
+    ``params``, measured wheel speeds); a ConfigError names the key of a design the controller refuses."""
+    try:
+        return CONTROLLERS[c.kind](c, {"J0": J0, **_wheels(params)})
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"controller (kind {c.kind!r}): {exc}") from None
+
+
+@dataclass
+class Built:
+    """Everything one run needs, built and checked from a config: the true spacecraft, the controller's model,
+    the GNC boxes and the metrics set-up."""
+
+    config: SlewConfig
+    params: list[SatelliteParams]
+    controller: AttitudeController
+    guidance: Guidance
+    yardstick: pptc.TimeFunction
+    metrics: MetricsSetup
+
+    def loop(self, log: bool = True) -> AttitudeLoop:
+        cfg = self.config
+        batch = SatelliteBatch(self.params, spacing=0.0,
+                               options=PhysicsOptions(integrator=cfg.physics.integrator, timestep=cfg.physics.timestep))
+        return AttitudeLoop(batch, PassThrough(), self.guidance, self.controller, period=cfg.control.period,
+                            t_final=cfg.t_final, yardstick=self.yardstick, metrics=self.metrics, log=log)
+
+
+def _torque_limit(p: SatelliteParams) -> float:
+    return float(max(w.torque_limit for w in p.wheels) if p.wheels else max(p.actuator.torque_limit))
+
+
+def build(cfg: SlewConfig, params: list[SatelliteParams], *, nominal_inertia: np.ndarray | None = None,
+          initial_sigma_BN: np.ndarray | None = None) -> Built:
+    """The run of ``cfg`` for the true spacecraft ``params`` (one per satellite).
+
+    The controller's model is ``nominal_inertia`` (N, 3, 3) when given, else J0 = J_locked · diag(inertia_scale)
+    of each true spacecraft. Raises ConfigError (in the config's keys and units) when the controller's design
+    is refused or the run would start outside its funnel.
+    """
+    scale = np.diag(cfg.uncertainty.inertia_scale)
+    J0 = (np.stack([p.locked_inertia_B @ scale for p in params]) if nominal_inertia is None
+          else np.asarray(nominal_inertia, dtype=float))
+    controller = build_controller(cfg.controller, J0, params)
+    guidance = cfg.reference.guidance()
+    yardstick = cfg.controller.pptc_design().funnel
+    _check_start(cfg, controller, guidance, initial_sigma_BN, len(params))
+    steps = round(cfg.t_final / cfg.control.period) + 1
+    setup = MetricsSetup(dt=cfg.control.period, T=cfg.controller.T, n_steps=steps, precision_deg=cfg.precision_deg,
+                         margin_target=cfg.margin_target, torque_limit=_torque_limit(params[0]),
+                         n_panels=len(params[0].panels), n_wheels=len(params[0].wheels))
+    return Built(cfg, list(params), controller, guidance, yardstick, setup)
+
+
+def _check_start(cfg, controller, guidance, initial_sigma_BN, n) -> None:
+    """|e(0)| < ρ(0) for a controller with a funnel: the barrier cannot start outside it."""
+    if controller.funnel is None:
+        return
+    from sat_model.attitude import mrp_error
+
+    s0 = np.zeros((n, 3)) if initial_sigma_BN is None else np.asarray(initial_sigma_BN, dtype=float)
+    e0 = np.abs(4.0 * mrp_error(s0, guidance(0.0).sigma_RN))
+    rho0 = float(controller.funnel.value(0.0))
+    if np.any(e0 >= rho0):
+        j, i = np.unravel_index(int(np.argmax(e0)), e0.shape)
+        raise ConfigError(
+            f"reference.profile = {cfg.reference.profile!r} starts with |e(0)| = {e0[j, i] / DEG:.6g}° on axis "
+            f"{'xyz'[i]}{f' (satellite {j})' if n > 1 else ''}, outside the funnel controller.rho_0_deg = "
+            f"{cfg.controller.rho_0_deg:g}° of controller.kind = {cfg.controller.kind!r}; the barrier needs "
+            "|e(0)| < rho_0")
+
+
+# ----------------------------------------------------------------------------------------- running
+def run_batch(built: Built, ctx: RunContext, *, initial_sigma_BN=None, initial_omega_BN_B=None,
+              log: bool = True) -> list[RunOutput]:
+    """Run N satellites at once (one MuJoCo model, one controller of 3N chains): one output per satellite.
+
+    The satellites share one model but never touch (all at the origin: MuJoCo's rounding then does not
+    depend on the batch position), so the results equal N separate runs with the same parameters.
+    """
+    loop = built.loop(log=log)
+    results = loop.run(initial_sigma_BN=initial_sigma_BN, initial_omega_BN_B=initial_omega_BN_B,
+                       progress=ctx.progress)
+    name = built.controller.name
+    return [_output(r, built, p, name) for r, p in zip(results, built.params, strict=True)]
+
+
+def _output(r: AttitudeResult, built: Built, params: SatelliteParams, name: str) -> RunOutput:
+    return RunOutput(status=r.status, message=r.message, metrics=r.metrics, timeseries=r.timeseries,
+                     table=attitude_table({name: r.metrics}), extra={"config": built.config, "params": params})
+
+
+def check_attitude(cfg: SlewConfig, seed: int) -> Built:
+    """Every check of a run that can be made from its inputs (ConfigError); the built run."""
+    return build(cfg, [spacecraft_params(cfg, seed)])
+
+
+def run_attitude(cfg: SlewConfig, ctx: RunContext) -> RunOutput:
+    """Run one attitude maneuver; returns metrics and time series (SI units)."""
+    return run_batch(check_attitude(cfg, ctx.seed), ctx)[0]
+
+
+_ATTITUDE = dict(run=run_attitude, record="scenarios.recording.attitude:record_attitude",
+                 controllers=tuple(CONTROLLERS), select_controller=lambda name: [f'controller.kind="{name}"'],
+                 check=lambda cfg, seed: check_attitude(cfg, seed) and None)
+
+SLEW = Scenario(name="slew", config_type=SlewConfig,
+                summary="Rest-to-rest 60 deg slew about +z_B of the flexible spacecraft, prescribed time T = 30 s",
+                **_ATTITUDE)
+SLEW3D = Scenario(name="slew3d", config_type=Slew3DConfig,
+                  summary="Rest-to-rest 120 deg rotation about (1,1,1)/sqrt(3), prescribed time T = 50 s",
+                  **_ATTITUDE)
+TRACK = Scenario(name="track", config_type=TrackConfig,
+                 summary="Track a two-axis ground-target scan (rates near 0.5 deg/s), prescribed time T = 30 s",
+                 **_ATTITUDE)

@@ -1,0 +1,233 @@
+"""The campaign's configuration: the base scenario (the nominal spacecraft and the controller), what is dispersed
+in the true spacecraft, and the pass criteria (frozen dataclasses, TOML via :mod:`scenarios.config`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from scenarios.attitude.scenarios import Slew3DConfig, SlewConfig, TrackConfig
+from scenarios.config import ConfigError, apply_overrides, load_toml, to_toml
+from scenarios.runfolder import atomic_write_bytes
+
+__all__ = [
+    "CAMPAIGN_TYPES",
+    "PASS_CRITERIA",
+    "CampaignError",
+    "DispersionConfig",
+    "DisturbanceDispersion",
+    "InertiaDispersion",
+    "InitialStateDispersion",
+    "MonteCarloConfig",
+    "PanelDispersion",
+    "SensorDispersion",
+    "campaign_header",
+    "resolve_campaign",
+    "write_campaign_file",
+]
+
+TRUNCATION_SIGMA = 3.0  # normal dispersions are truncated at ±3σ (redrawn beyond), so bounds are known
+
+
+def _check_spread(name: str, value: float, distribution: str, upper: float | None) -> None:
+    """A spread must be finite, >= 0 and (for relative spreads) keep the factor 1 + δ positive."""
+    if not math.isfinite(value) or value < 0:
+        raise ValueError(f"{name} = {value!r} must be a finite number >= 0")
+    if upper is not None:
+        reach = value * (TRUNCATION_SIGMA if distribution == "normal" else 1.0)
+        if reach >= upper:
+            what = f"{TRUNCATION_SIGMA:g}·{name}" if distribution == "normal" else name
+            raise ValueError(f"{name} = {value!r} is too large for a {distribution} dispersion: {what} must be "
+                             f"< {upper:g} % so that every drawn value stays positive")
+
+
+def _check_distribution(value: str) -> None:
+    if value not in ("uniform", "normal"):
+        raise ValueError(f"distribution = {value!r} is not allowed; allowed: 'uniform', 'normal'")
+
+
+@dataclass(frozen=True)
+class InertiaDispersion:
+    """Hub inertia of the true spacecraft (the controller keeps the nominal locked inertia J0)."""
+
+    distribution: Literal["uniform", "normal"] = "uniform"  # uniform: δ in ±spread; normal: 1σ = spread, ±3σ
+    principal_pct: tuple[float, ...] = (20.0, 20.0, 20.0)  # %, hub J_xx, J_yy, J_zz: true = nominal·(1 + δ)
+    products_pct: float = 5.0  # %, of the smallest nominal hub principal moment, added to J_xy, J_xz, J_yz
+
+    def __post_init__(self):
+        _check_distribution(self.distribution)
+        if len(self.principal_pct) != 3:
+            raise ValueError(f"principal_pct = {list(self.principal_pct)!r} must have 3 entries (x, y, z)")
+        for i, p in enumerate(self.principal_pct):
+            _check_spread(f"principal_pct[{i}]", p, self.distribution, 100.0)
+        _check_spread("products_pct", self.products_pct, self.distribution, None)
+
+
+@dataclass(frozen=True)
+class PanelDispersion:
+    """Hinge stiffness and damping of each panel, drawn independently per panel."""
+
+    distribution: Literal["uniform", "normal"] = "uniform"  # uniform: δ in ±spread; normal: 1σ = spread, ±3σ
+    stiffness_pct: float = 30.0  # %, each panel's hinge stiffness: true = nominal·(1 + δ)
+    damping_pct: float = 30.0  # %, each panel's hinge damping: true = nominal·(1 + δ)
+
+    def __post_init__(self):
+        _check_distribution(self.distribution)
+        _check_spread("stiffness_pct", self.stiffness_pct, self.distribution, 100.0)
+        _check_spread("damping_pct", self.damping_pct, self.distribution, 100.0)
+
+
+@dataclass(frozen=True)
+class InitialStateDispersion:
+    """Initial attitude and rate errors of the true spacecraft relative to the reference at t = 0."""
+
+    distribution: Literal["uniform", "normal"] = "normal"  # uniform: δ in ±spread; normal: 1σ = spread, ±3σ
+    attitude_deg: float = 0.0  # deg, per body axis of the initial rotation vector from the reference
+    rate_deg_s: float = 0.0  # deg/s, per body axis of the initial angular velocity
+
+    def __post_init__(self):
+        _check_distribution(self.distribution)
+        _check_spread("attitude_deg", self.attitude_deg, self.distribution, None)
+        _check_spread("rate_deg_s", self.rate_deg_s, self.distribution, None)
+
+    @property
+    def attitude_bound_deg(self) -> float:
+        """The largest per-axis initial attitude error this dispersion can draw (uniform: spread; normal: 3σ)."""
+        return self.attitude_deg * (1.0 if self.distribution == "uniform" else TRUNCATION_SIGMA)
+
+
+@dataclass(frozen=True)
+class SensorDispersion:
+    """Gyro bias per sample; the noise levels are the scenario's ``sensors``, the noise seed is per sample."""
+
+    distribution: Literal["uniform", "normal"] = "normal"  # uniform: δ in ±spread; normal: 1σ = spread, ±3σ
+    gyro_bias: float = 0.0  # rad/s, per body axis, added to the scenario's sensors.gyro_bias_B
+
+    def __post_init__(self):
+        _check_distribution(self.distribution)
+        _check_spread("gyro_bias", self.gyro_bias, self.distribution, None)
+
+
+@dataclass(frozen=True)
+class DisturbanceDispersion:
+    """Amplitude (and phase) of the scenario's disturbance torque."""
+
+    distribution: Literal["uniform", "normal"] = "uniform"  # uniform: δ in ±spread; normal: 1σ = spread, ±3σ
+    amplitude_pct: float = 0.0  # %, scales the scenario's disturbance constant_B and amplitude_B by (1 + δ)
+    random_phase: bool = False  # draw the harmonic phase of each axis uniformly in [0, 2π) rad
+
+    def __post_init__(self):
+        _check_distribution(self.distribution)
+        _check_spread("amplitude_pct", self.amplitude_pct, self.distribution, 100.0)
+
+
+@dataclass(frozen=True)
+class DispersionConfig:
+    """What is dispersed in the true spacecraft, group by group (each group has its own random stream)."""
+
+    inertia: InertiaDispersion = field(default_factory=InertiaDispersion)  # hub principal moments and products
+    panels: PanelDispersion = field(default_factory=PanelDispersion)  # hinge stiffness and damping
+    initial: InitialStateDispersion = field(default_factory=InitialStateDispersion)  # initial attitude and rate
+    sensors: SensorDispersion = field(default_factory=SensorDispersion)  # gyro bias; per-sample noise seed
+    disturbance: DisturbanceDispersion = field(default_factory=DisturbanceDispersion)  # amplitude and phase
+
+
+# name -> what it asks of one sample (every criterion is also a column of the table)
+PASS_CRITERIA: dict[str, str] = {
+    "funnel_kept": "the run reached T and |e_i| < ρ_i on every axis at every control step",
+    "funnel_margin": "funnel_margin_min >= scenario.margin_target",
+    "precision_at_T": "pointing error at T <= scenario.precision_deg",
+    "precision_after_T": "pointing error <= scenario.precision_deg for all t >= T",
+    "torque_unsaturated": "the commanded torque never exceeded scenario.actuator.torque_limit",
+}
+
+
+@dataclass(frozen=True)
+class MonteCarloConfig:
+    """A Monte Carlo campaign: the base scenario (nominal spacecraft) and what is dispersed in the truth."""
+
+    samples: int = 1000  # number of samples, indices 0 .. samples − 1 (--samples overrides)
+    seed: int = 0  # campaign seed S: sample i draws from SeedSequence(S, spawn_key=(i, group)) (--seed overrides)
+    pass_criteria: tuple[str, ...] = ("funnel_kept", "precision_after_T")  # all must hold for a sample to pass
+    required_pass_rate: float = 0.999  # fraction of samples that must pass for exit code 0
+    worst_count: int = 10  # samples listed as the worst in summary.json (every failing sample is listed too)
+    dispersion: DispersionConfig = field(default_factory=DispersionConfig)  # what is dispersed in the truth
+    scenario: SlewConfig = field(default_factory=SlewConfig)  # the base scenario: nominal spacecraft, controller
+
+    def __post_init__(self):
+        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 1:
+            raise ValueError(f"samples = {self.samples!r} must be an integer >= 1")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed = {self.seed!r} must be an integer >= 0")
+        if not self.pass_criteria:
+            raise ValueError("pass_criteria = [] must name at least one criterion; allowed: "
+                             + ", ".join(PASS_CRITERIA))
+        for c in self.pass_criteria:
+            if c not in PASS_CRITERIA:
+                raise ValueError(f"pass_criteria entry {c!r} is not allowed; allowed: {', '.join(PASS_CRITERIA)}")
+        if len(set(self.pass_criteria)) != len(self.pass_criteria):
+            raise ValueError(f"pass_criteria = {list(self.pass_criteria)!r} names a criterion twice")
+        if not 0.0 <= self.required_pass_rate <= 1.0:
+            raise ValueError(f"required_pass_rate = {self.required_pass_rate!r} must be in [0, 1]")
+        if isinstance(self.worst_count, bool) or not isinstance(self.worst_count, int) or self.worst_count < 0:
+            raise ValueError(f"worst_count = {self.worst_count!r} must be an integer >= 0")
+        ini, c = self.dispersion.initial, self.scenario.controller
+        if c.kind in ("pptc", "ppc-exp") and not ini.attitude_bound_deg < c.rho_0_deg:
+            raise ValueError(
+                f"dispersion.initial.attitude_deg = {ini.attitude_deg!r} ({ini.distribution}) can draw initial"
+                f" errors up to {ini.attitude_bound_deg:g}° per axis, outside the funnel"
+                f" scenario.controller.rho_0_deg = {c.rho_0_deg!r}; the barrier needs |e(0)| < rho_0")
+
+
+@dataclass(frozen=True)
+class Slew3DCampaign(MonteCarloConfig):
+    """A Monte Carlo campaign over the ``slew3d`` scenario (120° about (1,1,1)/√3)."""
+
+    scenario: Slew3DConfig = field(default_factory=Slew3DConfig)  # the base scenario: nominal spacecraft, controller
+
+
+@dataclass(frozen=True)
+class TrackCampaign(MonteCarloConfig):
+    """A Monte Carlo campaign over the ``track`` scenario (two-axis ground-target scan)."""
+
+    scenario: TrackConfig = field(default_factory=TrackConfig)  # the base scenario: nominal spacecraft, controller
+
+
+CAMPAIGN_TYPES: dict[str, type[MonteCarloConfig]] = {
+    "slew": MonteCarloConfig, "slew3d": Slew3DCampaign, "track": TrackCampaign,
+}
+
+
+class CampaignError(Exception):
+    """A campaign that cannot run as asked (dispersion out of physics, foreign run folder, bad file)."""
+
+
+def campaign_header(name: str) -> str:
+    return (f"Monte Carlo campaign over scenario {name!r}: every parameter, with its default.\n"
+            f"Run it with: pptc montecarlo {name} --config THIS_FILE [--samples N] [--workers W] [--out DIR]\n"
+            "Override one value with --set key.path=value (same dotted paths as here, e.g. "
+            "dispersion.inertia.principal_pct=[10.0, 10.0, 10.0]).")
+
+
+def resolve_campaign(name: str, config_file: str | None, overrides: list[str], samples: int | None,
+                     seed: int | None) -> MonteCarloConfig:
+    """Defaults (or the file), then --set, then --samples/--seed; ConfigError on any bad key or value."""
+    if name not in CAMPAIGN_TYPES:
+        raise ConfigError(f"no Monte Carlo campaign for scenario {name!r}; available: {', '.join(CAMPAIGN_TYPES)}")
+    cls = CAMPAIGN_TYPES[name]
+    cfg = load_toml(cls, config_file) if config_file else cls()
+    sets = list(overrides)
+    if samples is not None:
+        sets.append(f"samples={samples}")
+    if seed is not None:
+        sets.append(f"seed={seed}")
+    return apply_overrides(cfg, sets)
+
+
+def write_campaign_file(name: str = "slew") -> Path:
+    """(Re)write ``scenarios/configs/montecarlo-NAME.toml`` from the dataclass defaults."""
+    path = Path(__file__).resolve().parents[1] / "configs" / f"montecarlo-{name}.toml"
+    atomic_write_bytes(path, to_toml(CAMPAIGN_TYPES[name](), header=campaign_header(name), comments=True).encode())
+    return path

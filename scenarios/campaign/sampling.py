@@ -1,0 +1,148 @@
+"""Drawing the samples of a campaign: sample i of a campaign with seed S draws from numpy
+``SeedSequence(S, spawn_key=(i, group))`` only (one stream per dispersion group), so any sample can be
+drawn, and rerun, alone; switching one group on or off never changes what the others draw."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sat_model.params import Disturbance, Gyro, Hub, Panel, SatelliteParams
+from scenarios.attitude.scenarios import SlewConfig, spacecraft_params
+from scenarios.campaign.config import TRUNCATION_SIGMA, CampaignError, MonteCarloConfig
+
+__all__ = ["Sample", "draw_sample", "nominal_spacecraft"]
+
+# Stream numbers of the per-sample SeedSequence(S, spawn_key=(index, stream)): one per dispersion group.
+_STREAM_INERTIA, _STREAM_PANELS, _STREAM_INITIAL, _STREAM_SENSORS, _STREAM_DISTURBANCE, _STREAM_NOISE_SEED = range(6)
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One drawn sample: the true spacecraft and what the controller assumes.
+
+    ``inertia_scale`` is the per-axis ratio diag(J0)/diag(J_locked,true) of the sample (the inertia error
+    the controller does not know); ``drawn`` holds the drawn values by name (SI units) for the table.
+    """
+
+    index: int
+    params: SatelliteParams  # the true spacecraft
+    inertia_scale: tuple[float, float, float]
+    drawn: dict[str, float]
+    initial_sigma_BN: tuple[float, float, float] = (0.0, 0.0, 0.0)  # MRP of the initial attitude error
+    initial_omega_BN_B: tuple[float, float, float] = (0.0, 0.0, 0.0)  # rad/s
+
+
+def _rng(seed: int, index: int, stream: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, stream)))
+
+
+def _deviates(rng: np.random.Generator, distribution: str, size: int) -> np.ndarray:
+    """``size`` unit deviates: uniform on [−1, 1], or standard normal truncated at ±3 (redrawn beyond)."""
+    if distribution == "uniform":
+        return rng.uniform(-1.0, 1.0, size)
+    z = rng.standard_normal(size)
+    while np.any(bad := np.abs(z) > TRUNCATION_SIGMA):
+        z[bad] = rng.standard_normal(int(bad.sum()))
+    return z
+
+
+def nominal_spacecraft(cfg: SlewConfig) -> SatelliteParams:
+    """The nominal true spacecraft of a scenario config (the file with its overrides)."""
+    return spacecraft_params(cfg, 0)
+
+
+def draw_sample(campaign: MonteCarloConfig, index: int, nominal=None) -> Sample:
+    """Draw sample ``index`` of ``campaign`` from its own seed: the same (S, index) always gives the same sample.
+
+    ``inertia_scale`` records the per-axis ratio diag(J0)/diag(J_locked,true) of the sample (the
+    inertia error the controller does not know); the run itself passes the nominal J0 to
+    ``run_attitude_batch`` (``nominal_inertia``), so the drawn products of inertia are unknown to it.
+
+    Raises
+    ------
+    CampaignError
+        The draw gives a non-physical hub (not positive definite, triangle inequality broken).
+    """
+    if nominal is None:
+        nominal = nominal_spacecraft(campaign.scenario)
+    disp, S = campaign.dispersion, campaign.seed
+    drawn: dict[str, float] = {}
+
+    # hub inertia: principal moments scaled, products added
+    inert = disp.inertia
+    dev = _deviates(_rng(S, index, _STREAM_INERTIA), inert.distribution, 6)
+    J = np.array(nominal.hub.inertia_B, dtype=float)
+    J_small = float(np.min(np.linalg.eigvalsh(J)))
+    for i in range(3):
+        J[i, i] *= 1.0 + dev[i] * inert.principal_pct[i] / 100.0
+    for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+        J[i, j] = J[j, i] = J[i, j] + dev[3 + k] * inert.products_pct / 100.0 * J_small
+    try:
+        hub = Hub(mass=nominal.hub.mass, inertia_B=tuple(tuple(float(x) for x in row) for row in J))
+    except ValueError as exc:
+        raise CampaignError(
+            f"dispersion.inertia (principal_pct = {list(inert.principal_pct)}, products_pct = {inert.products_pct},"
+            f" {inert.distribution}): sample {index} draws a non-physical hub: {exc}") from None
+    for (i, j), name in zip(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)), ("xx", "yy", "zz", "xy", "xz", "yz"),
+                            strict=True):
+        drawn[f"hub_J{name}_kgm2"] = float(J[i, j])
+
+    # panels: stiffness and damping per panel
+    pd = disp.panels
+    dev = _deviates(_rng(S, index, _STREAM_PANELS), pd.distribution, 2 * len(nominal.panels))
+    panels = []
+    for k, p in enumerate(nominal.panels):
+        stiffness = p.stiffness * (1.0 + dev[2 * k] * pd.stiffness_pct / 100.0)
+        damping = p.damping * (1.0 + dev[2 * k + 1] * pd.damping_pct / 100.0)
+        panels.append(dataclasses.replace(p, stiffness=stiffness, damping=damping))
+        drawn[f"{p.name}_stiffness_Nm_rad"] = stiffness
+        drawn[f"{p.name}_damping_Nms_rad"] = damping
+    panels_t: tuple[Panel, ...] = tuple(panels)
+
+    # sensors: bias per sample, noise seed per sample (levels as in the scenario)
+    sd = disp.sensors
+    dev = _deviates(_rng(S, index, _STREAM_SENSORS), sd.distribution, 3)
+    bias = np.asarray(nominal.sensors.gyro.bias_B) + dev * sd.gyro_bias
+    noise_seed = int(np.random.SeedSequence(S, spawn_key=(index, _STREAM_NOISE_SEED)).generate_state(1, np.uint64)[0]
+                     >> np.uint64(1))
+    # the noise is pinned to the sample (stream 0 of its own seed), not to its position in a batch
+    sensors = dataclasses.replace(nominal.sensors, gyro=Gyro(noise_std=nominal.sensors.gyro.noise_std,
+                                                             bias_B=tuple(bias.tolist())), seed=noise_seed, stream=0)
+    for a, b in zip("xyz", bias, strict=True):
+        drawn[f"gyro_bias_{a}_rad_s"] = float(b)
+    drawn["sensor_noise_seed"] = noise_seed
+
+    # disturbance: amplitude scale, phases
+    dd = disp.disturbance
+    rng = _rng(S, index, _STREAM_DISTURBANCE)
+    scale = 1.0 + float(_deviates(rng, dd.distribution, 1)[0]) * dd.amplitude_pct / 100.0
+    phase = rng.uniform(0.0, 2.0 * math.pi, 3) if dd.random_phase else np.asarray(nominal.disturbance.phase)
+    dist = nominal.disturbance
+    disturbance = Disturbance(constant_B=tuple((np.asarray(dist.constant_B) * scale).tolist()),
+                              amplitude_B=tuple((np.asarray(dist.amplitude_B) * scale).tolist()),
+                              frequency=dist.frequency, phase=tuple(phase.tolist()))
+    drawn["disturbance_scale"] = scale
+    for a, ph in zip("xyz", phase, strict=True):
+        drawn[f"disturbance_phase_{a}_rad"] = float(ph)
+
+    true = dataclasses.replace(nominal, hub=hub, panels=panels_t, sensors=sensors, disturbance=disturbance)
+    J_nom = np.diag(nominal.locked_inertia_B) * np.asarray(campaign.scenario.uncertainty.inertia_scale)
+    J_true = np.diag(true.locked_inertia_B)
+    for a, jt, jn in zip("xyz", J_true, J_nom, strict=True):
+        drawn[f"inertia_error_{a}"] = float(jt / jn - 1.0)  # truth relative to the controller's model
+    # initial attitude (rotation vector, per axis) and rate errors; the reference starts at N (σ_RN(0) = 0)
+    ini = disp.initial
+    dev = _deviates(_rng(S, index, _STREAM_INITIAL), ini.distribution, 6)
+    phi = dev[:3] * math.radians(ini.attitude_deg)
+    omega0 = dev[3:] * math.radians(ini.rate_deg_s)
+    angle = float(np.linalg.norm(phi))
+    sigma0 = phi / angle * math.tan(angle / 4.0) if angle > 0 else np.zeros(3)
+    for a, ph, w in zip("xyz", phi, omega0, strict=True):
+        drawn[f"initial_attitude_{a}_rad"] = float(ph)
+        drawn[f"initial_rate_{a}_rad_s"] = float(w)
+    return Sample(index=index, params=true, inertia_scale=tuple((J_nom / J_true).tolist()), drawn=drawn,
+                  initial_sigma_BN=tuple(sigma0.tolist()), initial_omega_BN_B=tuple(omega0.tolist()))
