@@ -20,11 +20,11 @@ import argparse
 import time
 
 import numpy as np
+from scenarios.montecarlo import draw_sample, nominal_spacecraft, resolve_campaign, run_sample_batch
+from scenarios.slew import run_attitude_batch
 
 from sat_model import PhysicsOptions, SatelliteBatch
-from scenarios.montecarlo import draw_sample, nominal_spacecraft, resolve_campaign, run_sample_batch
 from scenarios.registry import RunContext
-from scenarios.slew import run_attitude_batch
 
 SHORT = ["scenario.t_final=6.0", "scenario.controller.T=5.0", "scenario.reference.duration=4.0",
          "scenario.reference.angle_deg=1.0", "scenario.control.period=0.001"]

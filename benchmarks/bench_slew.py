@@ -12,9 +12,10 @@ import argparse
 import os
 import time
 
+from scenarios.slew import SlewConfig, run_attitude
+
 from scenarios.config import apply_overrides
 from scenarios.registry import RunContext
-from scenarios.slew import SlewConfig, run_attitude
 
 
 def main() -> None:

@@ -84,7 +84,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pptc._dsc_law import A_SQ, ETA, G_LOWER, IOTA, K, N_GAIN_ROWS, SIGMA, TAU, dsc_law_into
+from pptc._dsc_law import A_SQ, ETA, G_LOWER, IOTA, N_GAIN_ROWS, SIGMA, TAU, K, dsc_law_into
 from pptc._law import row_sq_sums
 from pptc._validate import per_step, positive
 from pptc.chain import StrictFeedbackChain

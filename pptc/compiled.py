@@ -349,6 +349,74 @@ _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp.rk
 _ERROR_EXPONENT = -1.0 / (integrate.RK45.error_estimator_order + 1)
 
 
+def _stages_t(t, h, y, K, y_stage, y_new, kinds, P, gains, scal, ws):
+    """Stages 1..6 of a Dormand–Prince step of LOOP from (t, y) with K[0] = f(t, y): K[s] and, at the last,
+    the 5th-order solution y_new (FSAL). Returns the first stage whose right-hand side is not finite (0: none)
+    and its time. The sums run in the order of scipy's (K[:s].T @ a) * h."""
+    n = y.size
+    n_stages = _B.size
+    for s in range(1, n_stages + 1):
+        if s < n_stages:  # stage s at t + c_s h
+            t_s = t + _C[s] * h
+            for j in range(n):
+                acc = 0.0
+                for q in range(s):
+                    acc += K[q, j] * _A[s, q]
+                y_stage[j] = y[j] + acc * h
+            LOOP(t_s, y_stage, kinds, P, gains, scal, ws, K[s])
+        else:  # the 5th-order solution and f there (FSAL)
+            t_s = t + h
+            for j in range(n):
+                acc = 0.0
+                for q in range(n_stages):
+                    acc += K[q, j] * _B[q]
+                y_new[j] = y[j] + h * acc
+            LOOP(t_s, y_new, kinds, P, gains, scal, ws, K[s])
+        total = 0.0
+        for j in range(n):
+            total += K[s, j]
+        if not math.isfinite(total) and not np.all(np.isfinite(K[s])):
+            return s, t_s
+    return 0, t + h
+
+
+@njit(cache=True, error_model="numpy")
+def _error_norm(K, h, y, y_new, rtol, atol):
+    """scipy's RMS norm of the embedded error estimate, scaled by atol + max(|y|, |y_new|)·rtol."""
+    n = y.size
+    sq = 0.0
+    for j in range(n):
+        acc = 0.0
+        for q in range(K.shape[0]):
+            acc += K[q, j] * _E[q]
+        sc = atol + max(abs(y[j]), abs(y_new[j])) * rtol
+        v = acc * h / sc
+        sq += v * v
+    return math.sqrt(sq) / math.sqrt(n)
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_outputs(t_eval, i_next, t, t_old, h, y, y_old, K, Q, Y_out):
+    """The output times t_eval[i_next:] the step (t_old, t] passed: the step end itself or the quartic dense
+    output; returns the next output index."""
+    if i_next < t_eval.size and t_eval[i_next] <= t:
+        _dense(K, Q)
+        while i_next < t_eval.size and t_eval[i_next] <= t:
+            if t_eval[i_next] == t:
+                Y_out[i_next] = y
+            else:
+                x = (t_eval[i_next] - t_old) / h
+                for j in range(y.size):
+                    acc = 0.0
+                    p = x
+                    for c in range(Q.shape[1]):
+                        acc += Q[j, c] * p
+                        p *= x
+                    Y_out[i_next, j] = y_old[j] + h * acc
+            i_next += 1
+    return i_next
+
+
 def _rk45_t(t, y0, f0, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_out, max_steps, kinds, P, gains,
             scal):
     """Up to ``max_steps`` accepted RK45 steps of LOOP from (t, y0, f0 = LOOP(t, y0)), step control as scipy's RK45.
@@ -365,10 +433,7 @@ def _rk45_t(t, y0, f0, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_o
     ws = WORKSPACE()
     K = np.empty((n_stages + 1, n))
     Q = np.zeros((n, _P.shape[1]))
-    y = y0.copy()
-    y_old = y0.copy()
-    y_new = np.empty(n)
-    y_stage = np.empty(n)
+    y, y_old, y_new, y_stage = y0.copy(), y0.copy(), np.empty(n), np.empty(n)
     f = f0.copy()
     t_old = t
     n_rhs = 0
@@ -376,10 +441,7 @@ def _rk45_t(t, y0, f0, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_o
         if t >= t_bound:
             return FINISHED, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, Q, f.copy()
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
-        if h_abs > max_step:
-            h_abs = max_step
-        elif h_abs < min_step:
-            h_abs = min_step
+        h_abs = min(h_abs, max_step) if h_abs > max_step else max(h_abs, min_step)
         rejected = False
         while True:
             if h_abs < min_step:
@@ -390,46 +452,15 @@ def _rk45_t(t, y0, f0, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_o
             h = t_new - t
             h_abs = abs(h)
             K[0] = f
-            for s in range(1, n_stages + 1):
-                if s < n_stages:  # stage s at t + c_s h
-                    t_s = t + _C[s] * h
-                    for j in range(n):
-                        acc = 0.0
-                        for q in range(s):
-                            acc += K[q, j] * _A[s, q]
-                        y_stage[j] = y[j] + acc * h
-                    LOOP(t_s, y_stage, kinds, P, gains, scal, ws, K[s])
-                else:  # the 5th-order solution and f there (FSAL)
-                    t_s = t + h
-                    for j in range(n):
-                        acc = 0.0
-                        for q in range(n_stages):
-                            acc += K[q, j] * _B[q]
-                        y_new[j] = y[j] + h * acc
-                    LOOP(t_s, y_new, kinds, P, gains, scal, ws, K[s])
-                n_rhs += 1
-                total = 0.0
-                for j in range(n):
-                    total += K[s, j]
-                if not math.isfinite(total) and not np.all(np.isfinite(K[s])):
-                    return NONFINITE_RHS, t_s, y, f.copy(), h_abs, i_next, n_rhs, t, y.copy(), Q, K[s].copy()
-            sq = 0.0
-            for j in range(n):
-                acc = 0.0
-                for q in range(n_stages + 1):
-                    acc += K[q, j] * _E[q]
-                sc = atol + max(abs(y[j]), abs(y_new[j])) * rtol
-                v = acc * h / sc
-                sq += v * v
-            error_norm = math.sqrt(sq) / math.sqrt(n)
+            bad, t_s = STAGES(t, h, y, K, y_stage, y_new, kinds, P, gains, scal, ws)
+            n_rhs += bad if bad else n_stages
+            if bad:
+                return NONFINITE_RHS, t_s, y, f.copy(), h_abs, i_next, n_rhs, t, y.copy(), Q, K[bad].copy()
+            error_norm = _error_norm(K, h, y, y_new, rtol, atol)
             if error_norm < 1.0:
-                if error_norm == 0.0:
-                    factor = _MAX_FACTOR
-                else:
-                    factor = min(_MAX_FACTOR, _SAFETY * error_norm**_ERROR_EXPONENT)
-                if rejected:
-                    factor = min(1.0, factor)
-                h_abs *= factor
+                factor = _MAX_FACTOR if error_norm == 0.0 else min(_MAX_FACTOR,
+                                                                   _SAFETY * error_norm**_ERROR_EXPONENT)
+                h_abs *= min(1.0, factor) if rejected else factor
                 break
             h_abs *= max(_MIN_FACTOR, _SAFETY * error_norm**_ERROR_EXPONENT)
             rejected = True
@@ -441,21 +472,7 @@ def _rk45_t(t, y0, f0, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_o
             return NONFINITE_STATE, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, _dense(K, Q), f.copy()
         if RATIO(t, y, kinds, P) >= 1.0:
             return BREACHED, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, _dense(K, Q), f.copy()
-        if i_next < t_eval.size and t_eval[i_next] <= t:
-            _dense(K, Q)
-            while i_next < t_eval.size and t_eval[i_next] <= t:
-                if t_eval[i_next] == t:
-                    Y_out[i_next] = y
-                else:
-                    x = (t_eval[i_next] - t_old) / h
-                    for j in range(n):
-                        acc = 0.0
-                        p = x
-                        for c in range(Q.shape[1]):
-                            acc += Q[j, c] * p
-                            p *= x
-                        Y_out[i_next, j] = y_old[j] + h * acc
-                i_next += 1
+        i_next = _fill_outputs(t_eval, i_next, t, t_old, h, y, y_old, K, Q, Y_out)
     code = FINISHED if t >= t_bound else RUNNING
     return code, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, Q, f.copy()
 
@@ -536,7 +553,8 @@ class CompiledLoop:
         self.rhs_kernel = instantiate(_rhs_t, LOOP=loop_k, WORKSPACE=ws_k)
         ratio_k = instantiate(_max_ratio_t, CHAIN_STATE=plant.chain_state_kernel, REF=ref_k,
                                N_PLANT=sizes["N_PLANT"])
-        self.rk45_kernel = instantiate(_rk45_t, LOOP=loop_k, WORKSPACE=ws_k, RATIO=ratio_k)
+        stages_k = instantiate(_stages_t, inline=True, LOOP=loop_k)
+        self.rk45_kernel = instantiate(_rk45_t, STAGES=stages_k, WORKSPACE=ws_k, RATIO=ratio_k)
         self.signals_kernel = instantiate(_signals_t, CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k,
                                            WORKSPACE=ws_k, N=n, **sizes)
         law = controller.law_arguments()

@@ -230,7 +230,8 @@ class ControllerSignals(NamedTuple):
 
 class LawArguments(NamedTuple):
     """What the compiled law (:func:`pptc._law.law_into`) needs besides the time, the states and the chain's
-    known functions: the design's time functions as kernel specs and the gains (see :meth:`PPTCController.law_arguments`)."""
+    known functions: the design's time functions as kernel specs and the gains
+    (see :meth:`PPTCController.law_arguments`)."""
 
     kinds: np.ndarray  # (4,) int64: kinds of ρ, σ₁, σ₂, ε for pptc.functions.time_signal
     specs: np.ndarray  # (4, SPEC_SIZE) their parameters

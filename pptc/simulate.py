@@ -30,7 +30,6 @@ from numba.core.errors import NumbaError
 from scipy import integrate
 
 from pptc._validate import positive
-from pptc.status import Status
 from pptc.compiled import (
     BREACHED,
     FINISHED,
@@ -41,6 +40,7 @@ from pptc.compiled import (
     RK45Dense,
     compile_reason,
 )
+from pptc.status import Status
 
 __all__ = ["Adaptive", "ClosedLoop", "FixedStep", "Plant", "SimulationResult", "simulate"]
 
@@ -366,6 +366,69 @@ def _bisect_breach(loop: ClosedLoop, dense, t_lo: float, t_hi: float, iters: int
     return t_hi
 
 
+def _fixed_step(loop: ClosedLoop, solver: FixedStep, t_eval, y0, times, states, last_good, progress):
+    """Classic RK4: each output interval split into equal steps of at most ``solver.dt``."""
+    y, t = y0.copy(), float(t_eval[0])
+    for t_next in t_eval[1:]:
+        k = max(1, int(np.ceil((t_next - t) / solver.dt - 1e-9)))
+        h = (t_next - t) / k
+        js = np.arange(k)
+        stage_starts = t + js * h  # the same float operations as ta below, so the times match exactly
+        loop.prefetch(np.concatenate([stage_starts, stage_starts + 0.5 * h, stage_starts + h]))
+        for j in range(k):
+            ta = t + j * h
+            k1 = loop.rhs(ta, y)
+            k2 = loop.rhs(ta + 0.5 * h, y + 0.5 * h * k1)
+            k3 = loop.rhs(ta + 0.5 * h, y + 0.5 * h * k2)
+            k4 = loop.rhs(ta + h, y + h * k3)
+            y_new = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            tb = ta + h if j < k - 1 else float(t_next)
+            if not np.all(np.isfinite(y_new)):
+                raise NonFiniteError(tb, loop.describe_nonfinite(y_new, derivative=False))
+            if np.max(loop.breach(tb, y_new)) >= 1.0:
+                status, message = _breach_status(loop, tb, y_new)
+                return status, message, tb
+            y = y_new
+            last_good[:] = [tb, y]
+        t = float(t_next)
+        times.append(t)
+        states.append(y.copy())
+        if progress is not None:
+            progress(t)
+    return Status.COMPLETED, "", float(t_eval[-1])
+
+
+def _scipy_steps(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states, last_good, progress):
+    """A scipy ``OdeSolver`` stepped by hand: the breach located on each step's dense output."""
+    cls = getattr(integrate, solver.method)
+    ode = cls(loop.rhs, float(t_eval[0]), y0, float(t_eval[-1]), rtol=solver.rtol, atol=solver.atol,
+              max_step=solver.max_step)
+    i_next = 1
+    nodes = _rk_nodes(ode)
+    while ode.status == "running":
+        t_old = ode.t
+        if nodes is not None:
+            loop.prefetch(_rk_stage_times(ode, nodes))
+        msg = ode.step()
+        if ode.status == "failed":
+            return _solver_failed(loop, ode.t, ode.y, msg)
+        if not np.all(np.isfinite(ode.y)):
+            raise NonFiniteError(ode.t, loop.describe_nonfinite(ode.y, derivative=False))
+        dense = None
+        if np.max(loop.breach(ode.t, ode.y)) >= 1.0:
+            return _stop_at_breach(loop, ode.dense_output(), t_old, ode.t, t_eval, i_next, times, states)
+        last_good[:] = [ode.t, ode.y.copy()]
+        if i_next < t_eval.size and t_eval[i_next] <= ode.t:
+            dense = dense or ode.dense_output()
+            while i_next < t_eval.size and t_eval[i_next] <= ode.t:
+                times.append(float(t_eval[i_next]))
+                states.append(ode.y.copy() if t_eval[i_next] == ode.t else dense(t_eval[i_next]))
+                i_next += 1
+        if progress is not None:
+            progress(ode.t)
+    return Status.COMPLETED, "", float(t_eval[-1])
+
+
 def simulate(
     plant: Plant,
     controller,
@@ -418,70 +481,11 @@ def simulate(
 
     try:
         if isinstance(solver, FixedStep):
-            y, t = y0.copy(), float(t_eval[0])
-            for t_next in t_eval[1:]:
-                k = max(1, int(np.ceil((t_next - t) / solver.dt - 1e-9)))
-                h = (t_next - t) / k
-                js = np.arange(k)
-                stage_starts = t + js * h  # the same float operations as ta below, so the times match exactly
-                loop.prefetch(np.concatenate([stage_starts, stage_starts + 0.5 * h, stage_starts + h]))
-                for j in range(k):
-                    ta = t + j * h
-                    k1 = loop.rhs(ta, y)
-                    k2 = loop.rhs(ta + 0.5 * h, y + 0.5 * h * k1)
-                    k3 = loop.rhs(ta + 0.5 * h, y + 0.5 * h * k2)
-                    k4 = loop.rhs(ta + h, y + h * k3)
-                    y_new = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                    tb = ta + h if j < k - 1 else float(t_next)
-                    if not np.all(np.isfinite(y_new)):
-                        raise NonFiniteError(tb, loop.describe_nonfinite(y_new, derivative=False))
-                    if np.max(loop.breach(tb, y_new)) >= 1.0:
-                        status, message = _breach_status(loop, tb, y_new)
-                        t_stop = tb
-                        raise StopIteration
-                    y = y_new
-                    last_good[:] = [tb, y]
-                t = float(t_next)
-                times.append(t)
-                states.append(y.copy())
-                if progress is not None:
-                    progress(t)
+            status, message, t_stop = _fixed_step(loop, solver, t_eval, y0, times, states, last_good, progress)
         elif loop.compiled is not None and solver.method == "RK45":
             status, message, t_stop = _compiled_rk45(loop, solver, t_eval, y0, times, states, last_good, progress)
         else:
-            cls = getattr(integrate, solver.method)
-            ode = cls(loop.rhs, float(t_eval[0]), y0, float(t_eval[-1]), rtol=solver.rtol, atol=solver.atol,
-                      max_step=solver.max_step)
-            i_next = 1
-            nodes = _rk_nodes(ode)
-            while ode.status == "running":
-                t_old = ode.t
-                if nodes is not None:
-                    loop.prefetch(_rk_stage_times(ode, nodes))
-                msg = ode.step()
-                if ode.status == "failed":
-                    status, message, t_stop = _solver_failed(loop, ode.t, ode.y, msg)
-                    break
-                if not np.all(np.isfinite(ode.y)):
-                    raise NonFiniteError(ode.t, loop.describe_nonfinite(ode.y, derivative=False))
-                dense = None
-                breached = np.max(loop.breach(ode.t, ode.y)) >= 1.0
-                if not breached:
-                    last_good[:] = [ode.t, ode.y.copy()]
-                else:
-                    dense = ode.dense_output()
-                    status, message, t_stop = _stop_at_breach(loop, dense, t_old, ode.t, t_eval, i_next, times, states)
-                    break
-                if i_next < t_eval.size and t_eval[i_next] <= ode.t:
-                    dense = dense or ode.dense_output()
-                    while i_next < t_eval.size and t_eval[i_next] <= ode.t:
-                        times.append(float(t_eval[i_next]))
-                        states.append(ode.y.copy() if t_eval[i_next] == ode.t else dense(t_eval[i_next]))
-                        i_next += 1
-                if progress is not None:
-                    progress(ode.t)
-    except StopIteration:
-        pass
+            status, message, t_stop = _scipy_steps(loop, solver, t_eval, y0, times, states, last_good, progress)
     except NonFiniteError as exc:
         status, message, t_stop = Status.NON_FINITE, str(exc), exc.t
         ratios = loop.breach(last_good[0], last_good[1])

@@ -251,25 +251,26 @@ class SatelliteBatch:
         if m.nv != n * nv_sat or not np.array_equal(da, nv_sat * np.arange(n)):
             raise RuntimeError("generated model does not have one contiguous dof block per satellite")
         self._dof_start = da
+        for name in ("_iq_pos", "_iq_quat", "_iv_lin", "_iv_rot", "_iq_panel", "_iv_panel", "_iq_wheel", "_iv_wheel",
+                     "_ia_wheel"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.int64))
+        self._read_parameters(pj.shape, wj.shape)
 
-        self._stiffness = np.array([[pn.stiffness for pn in p.panels] for p in self.params]).reshape(pj.shape)
-        self._panel_angle0 = np.array([[pn.initial_angle for pn in p.panels] for p in self.params]).reshape(
-            pj.shape
-        )
-        self._panel_rate0 = np.array([[pn.initial_rate for pn in p.panels] for p in self.params]).reshape(
-            pj.shape
-        )
-        self._wheel_speed0 = np.array([[w.initial_speed for w in p.wheels] for p in self.params]).reshape(
-            wj.shape
-        )
-        self._wheel_torque_limit = np.array(
-            [[w.torque_limit for w in p.wheels] for p in self.params]
-        ).reshape(wj.shape)
-        self._wheel_speed_limit = np.array([[w.speed_limit for w in p.wheels] for p in self.params]).reshape(
-            wj.shape
-        )
+    def _read_parameters(self, panel_shape: tuple[int, int], wheel_shape: tuple[int, int]) -> None:
+        """Per-satellite arrays of the panels, wheels, actuator, disturbance and sensors, for the kernels."""
+        n, p0 = len(self.params), self.params[0]
+
+        def per_panel(attr):
+            return np.array([[getattr(pn, attr) for pn in p.panels] for p in self.params]).reshape(panel_shape)
+
+        def per_wheel(attr):
+            return np.array([[getattr(w, attr) for w in p.wheels] for p in self.params]).reshape(wheel_shape)
+
+        self._stiffness, self._panel_angle0, self._panel_rate0 = (per_panel(a) for a in ("stiffness", "initial_angle",
+                                                                                           "initial_rate"))
+        self._wheel_speed0, self._wheel_torque_limit, self._wheel_speed_limit, self._wheel_spin_inertia = (
+            per_wheel(a) for a in ("initial_speed", "torque_limit", "speed_limit", "spin_inertia"))
         self._has_wheels = len(p0.wheels) > 0
-        W = len(p0.wheels)
         if self._has_wheels:
             self._G = np.stack([p.actuator.axes_B for p in self.params])  # (N, 3, W)
             self._G_pinv = np.ascontiguousarray(np.linalg.pinv(self._G))  # (N, W, 3)
@@ -277,7 +278,6 @@ class SatelliteBatch:
         else:
             self._G, self._G_pinv = np.zeros((n, 3, 0)), np.zeros((n, 0, 3))
             self._torque_limit = np.array([p.actuator.torque_limit for p in self.params])  # type: ignore[union-attr]
-        self._wheel_spin_inertia = np.array([[w.spin_inertia for w in p.wheels] for p in self.params]).reshape(n, W)
         dist = [p.disturbance for p in self.params]
         self._dist_const = np.array([d.constant_B for d in dist])
         self._dist_amp = np.array([d.amplitude_B for d in dist])
@@ -289,10 +289,7 @@ class SatelliteBatch:
         self._st_std = np.array([s.star_tracker.noise_std for s in st])
         self._gyro_std = np.array([s.gyro.noise_std for s in st])
         self._gyro_bias = np.array([s.gyro.bias_B for s in st], dtype=float).reshape(n, 3)
-        for name in ("_iq_pos", "_iq_quat", "_iv_lin", "_iv_rot", "_iq_panel", "_iv_panel", "_iq_wheel", "_iv_wheel",
-                     "_ia_wheel"):
-            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.int64))
-        self._mq = np.zeros(m.nv)
+        self._mq = np.zeros(self.model.nv)
 
     # ------------------------------------------------------------------------------------------------------
     # sizes and time

@@ -12,6 +12,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -30,15 +31,35 @@ def _display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-class Progress:
-    """A one-line progress bar on stderr (sim time, real-time factor, ETA); silent unless a terminal."""
+COMPILE_NOTICE = ("pptc: compiling the run's kernels with numba (the first run after installing or editing pptc; "
+                  "about a minute on 2 cores; later runs load them from numba's cache in a fraction of a second)...")
 
-    def __init__(self, enabled: bool, delay: float = 2.0):
+
+class Progress:
+    """A one-line progress bar on stderr (sim time, real-time factor, ETA) when stderr is a terminal; and, on
+    stderr in any case, a notice when the run has not reported progress ``notice_after`` seconds after it started:
+    numba is compiling the kernels (the first run after installing)."""
+
+    def __init__(self, enabled: bool, delay: float = 2.0, notice_after: float = 3.0):
         self.enabled = enabled and sys.stderr.isatty()
         self.start = time.perf_counter()
         self.delay, self.last, self.shown = delay, 0.0, False
+        self._notice = threading.Timer(notice_after, self._say_compiling) if enabled else None
+        self._reported = False
+        if self._notice is not None:
+            self._notice.daemon = True
+            self._notice.start()
+
+    def _say_compiling(self) -> None:
+        if not self._reported:
+            sys.stderr.write(COMPILE_NOTICE + "\n")
+            sys.stderr.flush()
 
     def __call__(self, t: float, t_final: float) -> None:
+        if not self._reported:
+            self._reported = True
+            if self._notice is not None:
+                self._notice.cancel()
         if not self.enabled:
             return
         now = time.perf_counter()
@@ -54,6 +75,9 @@ class Progress:
         sys.stderr.flush()
 
     def close(self) -> None:
+        self._reported = True
+        if self._notice is not None:
+            self._notice.cancel()
         if self.shown:
             sys.stderr.write("\n")
             sys.stderr.flush()

@@ -340,7 +340,7 @@ def test_a_batch_equals_its_satellites_run_alone():
     """Satellites of one batch never touch: each gives what it gives alone (bitwise), stopped ones included."""
     cfg = apply_overrides(SlewConfig(), SHORT)
     limits = (40.0, 5.0, 40.0)  # the second one breaches its funnel, the others go on
-    params = [spacecraft_params(apply_overrides(cfg, [f'spacecraft.overrides=["actuator.torque_limit = [{x}, {x}, {x}]"]']),
+    params = [spacecraft_params(apply_overrides(cfg, [f'spacecraft.overrides=["actuator.torque_limit = {[x] * 3}"]']),
                                 0) for x in limits]
     scales = np.array([[1.0, 1.0, 1.0], [0.8, 1.2, 0.8], [1.2, 0.8, 1.1]])
     J0 = np.stack([p.locked_inertia_B @ np.diag(s) for p, s in zip(params, scales, strict=True)])

@@ -84,15 +84,15 @@ def test_attitude_error_chain_states_and_torque_map_match_numpy():
     for _ in range(50):
         sigma_BN, omega, ref = _random_case(rng)
         err = np.empty((4, 3))
-        attitude_error_into(sigma_BN, omega, reference_array(ref), err)
+        attitude_error_into(sigma_BN, omega, reference_array(ref), err, np.empty((3, 3)))
         want = ref_np.attitude_error(sigma_BN, omega, ref.sigma_RN, ref.omega_RN_R, ref.domega_RN_R)
         assert np.allclose(err, np.stack(want), atol=1e-13)
         x = np.empty((3, 2))
-        chain_states_into(err, x)
+        chain_states_into(err, x, np.empty((3, 3)))
         assert np.allclose(x, ref_np.chain_states(want[0], want[1]), atol=1e-13)
         u, h = rng.normal(0, 0.01, 3), rng.normal(0, 5.0, 3)
         tau = np.empty(3)
-        torque_map_into(u, err, omega, J0, h, tau)
+        torque_map_into(u, err, omega, J0, h, tau, np.empty((9, 3)))
         assert np.allclose(tau, ref_np.torque_from_acceleration(u, *want, omega, J0, h), rtol=1e-11, atol=1e-11)
 
 

@@ -254,19 +254,19 @@ def test_sigint_leaves_a_readable_folder(tmp_path):
 
 def test_sigint_before_the_first_sample_is_still_a_clean_interrupt(tmp_path, monkeypatch):
     """Ctrl-C before the loop has logged anything (e.g. while numba compiles): status interrupted, no crash."""
-    from scenarios import slew
+    from scenarios.attitude import loop
     from scenarios.cli import execute
     from scenarios.registry import get_scenario
 
     calls = [0]
 
-    def interrupted(self, tau):
+    def interrupted(*args):
         calls[0] += 1
         raise KeyboardInterrupt
 
     scenario = get_scenario("slew")
     cfg = scenario.config_type()
-    monkeypatch.setattr(slew.SatelliteBatch, "set_torque", interrupted)  # before the first sample is logged
+    monkeypatch.setattr(loop._Buffers, "__init__", interrupted)  # before the first sample is logged
     summary = execute(scenario, cfg, tmp_path, seed=0, record=True, spawn=False, quiet=True)
     assert calls[0] == 1 and summary["status"] == "interrupted", summary["message"]
 
@@ -274,7 +274,7 @@ def test_sigint_before_the_first_sample_is_still_a_clean_interrupt(tmp_path, mon
 def test_sigint_while_the_run_is_being_set_up_is_a_clean_interrupt(tmp_path, monkeypatch):
     """Ctrl-C before the scenario has built its loop (the spacecraft model, say): exit status interrupted,
     no timeseries and no recording, and the summary on disk says so (it used to crash the recorder)."""
-    from scenarios import slew
+    from scenarios.attitude import scenarios
     from scenarios.cli import execute
     from scenarios.registry import get_scenario
 
@@ -282,7 +282,7 @@ def test_sigint_while_the_run_is_being_set_up_is_a_clean_interrupt(tmp_path, mon
         raise KeyboardInterrupt
 
     scenario = get_scenario("slew")
-    monkeypatch.setattr(slew.SatelliteBatch, "__init__", interrupted)
+    monkeypatch.setattr(scenarios.SatelliteBatch, "__init__", interrupted)
     summary = execute(scenario, scenario.config_type(), tmp_path, seed=0, record=True, spawn=False, quiet=True)
     assert summary["status"] == "interrupted" and "recording" not in summary
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "interrupted"

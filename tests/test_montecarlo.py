@@ -14,20 +14,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scenarios.cli import main
-from scenarios.config import ConfigError, field_comments, load_toml, to_toml
-from scenarios.montecarlo import (
+from scenarios.campaign import (
     CampaignError,
     MonteCarloConfig,
     campaign_header,
     draw_sample,
-    max_relative_difference,
     read_rows,
     rerun_sample,
     resolve_campaign,
     run_campaign,
     run_sample_batch,
 )
+from scenarios.campaign.folder import max_relative_difference
+from scenarios.cli import main
+from scenarios.config import ConfigError, field_comments, load_toml, to_toml
 
 TINY = ["scenario.t_final=31.0", "scenario.control.period=0.05"]
 PPTC = str(Path(sys.executable).with_name("pptc"))
@@ -73,12 +73,11 @@ def test_draws_depend_only_on_seed_and_index():
 
 
 def test_draws_follow_the_declared_dispersion():
-    from scenarios.attitude_control import locked_inertia_B
-    from scenarios.montecarlo import nominal_spacecraft
+    from scenarios.campaign import nominal_spacecraft
 
     c = tiny()
     nominal = nominal_spacecraft(c.scenario)
-    J_nom = np.diag(locked_inertia_B(nominal))
+    J_nom = np.diag(nominal.locked_inertia_B)
     samples = [draw_sample(c, i, nominal) for i in range(300)]
     jxx = np.array([s.drawn["hub_Jxx_kgm2"] for s in samples])
     jxy = np.array([s.drawn["hub_Jxy_kgm2"] for s in samples])
@@ -87,7 +86,7 @@ def test_draws_follow_the_declared_dispersion():
     assert np.abs(jxy).max() <= 0.05 * 600 and np.abs(jxy).max() > 0.045 * 600  # ±5 % of the smallest moment
     assert 6740 * 0.7 <= k.min() < 6740 * 0.73 and 6740 * 1.27 < k.max() <= 6740 * 1.3
     for s in samples[:20]:  # the controller's J0 keeps the nominal principal moments
-        J0 = locked_inertia_B(s.params) @ np.diag(s.inertia_scale)
+        J0 = s.params.locked_inertia_B @ np.diag(s.inertia_scale)
         assert np.allclose(np.diag(J0), J_nom, rtol=1e-12)
     normal = tiny(extra=['dispersion.inertia.distribution="normal"',
                          "dispersion.inertia.principal_pct=[10.0, 10.0, 10.0]"])
@@ -212,7 +211,6 @@ def test_failing_samples_are_listed_with_their_parameters(tmp_path):
     ('dispersion.panels.distribution="normal"', []),  # 30 % at 1σ: fine
     ("dispersion.panels.damping_pct=40.0", []),
     ("dispersion.initial.attitude_deg=0.5", ["dispersion.initial.attitude_deg = 0.5", "outside the funnel"]),
-    ("dispersion.disturbance.amplitude_pct=10.0", ["amplitude_pct = 10.0", "nothing to scale"]),
     ('pass_criteria=["funnel"]', ["pass_criteria", "'funnel'", "funnel_kept"]),
     ("dispersion.inertia.products_pct=true", ["dispersion.inertia.products_pct", "True"]),
 ])
@@ -239,6 +237,10 @@ def test_normal_spread_too_wide_and_unphysical_hubs_are_errors(tmp_path, capsys)
     assert "non-physical hub" in capsys.readouterr().err
     assert main(["montecarlo", "open-loop", "--out", str(tmp_path / "z")]) == 2
     assert "available: slew, slew3d, track" in capsys.readouterr().err
+    nothing = tiny(extra=["dispersion.disturbance.amplitude_pct=10.0"])  # the spacecraft has no disturbance
+    with pytest.raises(CampaignError, match=r"amplitude_pct = 10.0 has nothing to scale"):
+        run_campaign("slew", nothing, tmp_path / "w")
+    assert not (tmp_path / "w").exists()
 
 
 def test_campaign_file_is_complete_and_current():
@@ -247,10 +249,10 @@ def test_campaign_file_is_complete_and_current():
     path = CONFIG_DIR / "montecarlo-slew.toml"
     assert load_toml(MonteCarloConfig, path) == MonteCarloConfig()
     assert path.read_text() == to_toml(MonteCarloConfig(), header=campaign_header("slew"), comments=True), (
-        f"{path} is stale: regenerate it with scenarios.montecarlo.write_campaign_file()")
+        f"{path} is stale: regenerate it with scenarios.campaign.write_campaign_file()")
     import dataclasses
 
-    from scenarios.montecarlo import DispersionConfig
+    from scenarios.campaign import DispersionConfig
 
     for cls in (MonteCarloConfig, DispersionConfig, *(type(getattr(DispersionConfig(), f.name)) for f in
                                      dataclasses.fields(DispersionConfig))):
@@ -258,9 +260,9 @@ def test_campaign_file_is_complete_and_current():
 
 
 def test_disturbance_and_gyro_bias_dispersions():
-    c = tiny(extra=["scenario.disturbance.amplitude_B=[0.0, 0.0, 0.2]", "scenario.disturbance.frequency=0.5",
-                    "dispersion.disturbance.amplitude_pct=50.0", "dispersion.disturbance.random_phase=true",
-                    "dispersion.sensors.gyro_bias=1e-5"])
+    c = tiny(extra=['scenario.spacecraft.overrides=["disturbance.amplitude_B = [0.0, 0.0, 0.2]", '
+                    '"disturbance.frequency = 0.5"]', "dispersion.disturbance.amplitude_pct=50.0",
+                    "dispersion.disturbance.random_phase=true", "dispersion.sensors.gyro_bias=1e-5"])
     draws = [draw_sample(c, i) for i in range(100)]
     scale = np.array([s.drawn["disturbance_scale"] for s in draws])
     assert 0.5 <= scale.min() < 0.6 and 1.4 < scale.max() <= 1.5
@@ -273,12 +275,9 @@ def test_disturbance_and_gyro_bias_dispersions():
 
 
 def test_sensor_noise_is_pinned_to_the_sample_and_batches(tmp_path):
-    from scenarios.montecarlo import effective_batch
-
-    c = tiny(samples=2, extra=["scenario.sensors.gyro_noise=1e-6", "scenario.sensors.star_tracker_noise=1e-6"])
-    b, _ = effective_batch(c, 50)
-    assert b == 50  # Sensors.stream pins each sample's noise to itself, so noisy samples can share a batch
-    run_campaign("slew", c, tmp_path, batch=50)
+    c = tiny(samples=2, extra=['scenario.spacecraft.overrides=["sensors.gyro.noise_std = 1e-6", '
+                               '"sensors.star_tracker.noise_std = 1e-6"]'])
+    run_campaign("slew", c, tmp_path, batch=50)  # Sensors.stream pins each sample's noise to itself: one batch
     rows, _ = read_rows(tmp_path)
     assert rows[0]["params"]["sensor_noise_seed"] != rows[1]["params"]["sensor_noise_seed"]
     assert rerun_sample(c, 1)[0]["metrics"] == rows[1]["metrics"]
@@ -294,8 +293,6 @@ def test_help_names_every_option():
 
 
 def test_initial_attitude_and_rate_errors_are_drawn_and_reproducible():
-    from scenarios.montecarlo import draw_sample
-
     c = tiny(samples=2, extra=['dispersion.initial.distribution="uniform"', "dispersion.initial.attitude_deg=0.3",
                                "dispersion.initial.rate_deg_s=0.01"])
     s0, s1 = draw_sample(c, 0), draw_sample(c, 1)

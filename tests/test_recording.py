@@ -6,9 +6,10 @@ import pytest
 from rerun.chunk import RrdReader
 
 from sat_model.attitude import mrp_to_dcm
+from scenarios.attitude.scenarios import SlewConfig, run_attitude
 from scenarios.config import apply_overrides
+from scenarios.recording.attitude import record_attitude
 from scenarios.registry import RunContext
-from scenarios.slew import SlewConfig, record_attitude, run_attitude
 from tests.rrd import entity_paths, series, text_logs
 
 DEG = 180.0 / np.pi
@@ -101,7 +102,8 @@ def test_events_mark_T_and_the_end(recorded):
 
 
 def test_recording_of_a_failing_run_holds_the_failure(tmp_path):
-    cfg = apply_overrides(SlewConfig(), ["t_final=34.0", "control.period=0.02", "actuator.torque_limit=5.0"])
+    cfg = apply_overrides(SlewConfig(), ["t_final=34.0", "control.period=0.02",
+                                         'spacecraft.overrides=["actuator.torque_limit = [5.0, 5.0, 5.0]"]'])
     out = run_attitude(cfg, RunContext(quiet=True))
     out.extra["scenario"] = "slew"
     assert out.status == "funnel_breached"

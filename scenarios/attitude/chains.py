@@ -56,10 +56,10 @@ S, C_BAR, D, PSI_W, R_GAIN = range(5)
 
 # ----------------------------------------------------------------------------------------- attitude error, torque
 @njit(**_OPTS)
-def attitude_error_into(sigma_BN, omega_BN_B, ref, err):
+def attitude_error_into(sigma_BN, omega_BN_B, ref, err, ws):
     """Body B relative to reference R, rows of ``err`` (4, 3): σ_BR (short set), ω_BR_B, ω_RN_B = [BR]ω_RN_R and
-    [BR]ω̇_RN_R (the B-frame derivative of ω_RN_B adds −ω_BR × ω_RN_B)."""
-    dcm = np.empty((3, 3))
+    [BR]ω̇_RN_R (the B-frame derivative of ω_RN_B adds −ω_BR × ω_RN_B). ``ws``: scratch, (≥ 3, 3)."""
+    dcm = ws[0:3]
     mrp_subtract_into(sigma_BN, ref[0], err[ERR_SIGMA_BR])
     mrp_to_dcm_into(err[ERR_SIGMA_BR], dcm)
     for i in range(3):
@@ -70,9 +70,9 @@ def attitude_error_into(sigma_BN, omega_BN_B, ref, err):
 
 
 @njit(**_OPTS)
-def chain_states_into(err, x):
-    """x (3, 2): x₁ = 4σ_BR, x₂ = B(σ_BR) ω_BR_B = ẋ₁ for each body axis."""
-    B = np.empty((3, 3))
+def chain_states_into(err, x, ws):
+    """x (3, 2): x₁ = 4σ_BR, x₂ = B(σ_BR) ω_BR_B = ẋ₁ for each body axis. ``ws``: scratch, (≥ 3, 3)."""
+    B = ws[0:3]
     s = err[ERR_SIGMA_BR]
     w = err[ERR_OMEGA_BR_B]
     mrp_b_matrix_into(s, B)
@@ -92,20 +92,20 @@ def wheel_momentum_into(G, Js, wheel_speed, h):
 
 
 @njit(**_OPTS)
-def torque_map_into(u, err, omega_BN_B, J0, h_w, tau):
+def torque_map_into(u, err, omega_BN_B, J0, h_w, tau, ws):
     """τ that gives ẍ₁ = u (3,) for the rigid body of inertia J0 with wheel momentum h_w (the mapping above).
 
     B(σ)⁻¹ = B(σ)ᵀ/(1 + σ²)² (B is (1 + σ²) times a rotation), Ḃ = −2(σᵀσ̇) I + 2[σ̇×] + 2(σ̇σᵀ + σσ̇ᵀ).
+    ``ws``: scratch, (≥ 9, 3).
     """
     s = err[ERR_SIGMA_BR]
     w = err[ERR_OMEGA_BR_B]
-    B = np.empty((3, 3))
+    B = ws[0:3]
     mrp_b_matrix_into(s, B)
-    ds = np.empty(3)
+    ds, rhs, wxr, dw, H, gyro = ws[3], ws[4], ws[5], ws[6], ws[7], ws[8]
     for i in range(3):
         ds[i] = 0.25 * (B[i, 0] * w[0] + B[i, 1] * w[1] + B[i, 2] * w[2])  # σ̇ = ¼ B ω
     sds = s[0] * ds[0] + s[1] * ds[1] + s[2] * ds[2]
-    rhs = np.empty(3)
     for i in range(3):
         # (Ḃ ω)_i = −2(σᵀσ̇) ω_i + 2(σ̇ × ω)_i + 2 σ̇_i (σᵀω) + 2 σ_i (σ̇ᵀω)
         cr = ds[(i + 1) % 3] * w[(i + 2) % 3] - ds[(i + 2) % 3] * w[(i + 1) % 3]
@@ -114,16 +114,12 @@ def torque_map_into(u, err, omega_BN_B, J0, h_w, tau):
         rhs[i] = u[i] - dBw
     n2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2]
     inv = 1.0 / ((1.0 + n2) * (1.0 + n2))
-    wxr = np.empty(3)
     cross_into(w, err[ERR_OMEGA_RN_B], wxr)
-    dw = np.empty(3)
     for i in range(3):
         dw_br = (B[0, i] * rhs[0] + B[1, i] * rhs[1] + B[2, i] * rhs[2]) * inv  # B⁻¹ rhs
         dw[i] = dw_br + err[ERR_DOMEGA_RN_B, i] - wxr[i]
-    H = np.empty(3)
     for i in range(3):
         H[i] = J0[i, 0] * omega_BN_B[0] + J0[i, 1] * omega_BN_B[1] + J0[i, 2] * omega_BN_B[2] + h_w[i]
-    gyro = np.empty(3)
     cross_into(omega_BN_B, H, gyro)
     for i in range(3):
         tau[i] = J0[i, 0] * dw[0] + J0[i, 1] * dw[1] + J0[i, 2] * dw[2] + gyro[i]
@@ -239,20 +235,21 @@ def nominal_model(J0: np.ndarray, wheel_axes_B: np.ndarray | None = None,
 def chain_inputs_all(est, ref, err, x):
     """Attitude errors (N, 4, 3) and chain states (3N, 2) of every satellite (rows 3j..3j+2: satellite j)."""
     sigma_BN, omega_BN_B, _ = est
+    ws = np.empty((3, 3))
     for j in range(sigma_BN.shape[0]):
-        attitude_error_into(sigma_BN[j], omega_BN_B[j], ref, err[j])
-        chain_states_into(err[j], x[3 * j : 3 * j + 3])
+        attitude_error_into(sigma_BN[j], omega_BN_B[j], ref, err[j], ws)
+        chain_states_into(err[j], x[3 * j : 3 * j + 3], ws)
 
 
 @njit(**_OPTS)
 def torques_all(est, err, u, model, cmd):
     """τ of every satellite for the commanded ẍ₁ = u (3N,)."""
     _, omega_BN_B, wheel = est
-    h = np.empty(3)
+    h, ws = np.empty(3), np.empty((9, 3))
     for j in range(omega_BN_B.shape[0]):
         J0, G, Js = nominal_row(model[j], wheel.shape[1])
         wheel_momentum_into(G, Js, wheel[j], h)
-        torque_map_into(u[3 * j : 3 * j + 3], err[j], omega_BN_B[j], J0, h, cmd[j])
+        torque_map_into(u[3 * j : 3 * j + 3], err[j], omega_BN_B[j], J0, h, cmd[j], ws)
 
 
 # ----------------------------------------------------------------------------------------- from Python

@@ -24,7 +24,7 @@ The chain controllers (pptc and the baselines) act on the chains of :mod:`scenar
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numba import njit
@@ -38,13 +38,13 @@ from pptc.functions import SPEC_SIZE, time_signal
 from sat_model.attitude_kernels import cross_into
 from scenarios.attitude.chains import (
     C_BAR,
-    D,
     ERR_DOMEGA_RN_B,
     ERR_OMEGA_BR_B,
     ERR_OMEGA_RN_B,
     ERR_SIGMA_BR,
-    S,
     AttitudeChain,
+    D,
+    S,
     as_kernel_estimate,
     attitude_error_into,
     chain_inputs_all,
@@ -120,12 +120,12 @@ def mrp_feedback_kernel(t, dt, est, ref, model, design, state, cmd, sig):
     """τ = −K σ_BR − P ω_BR + J0(ω̇_RN_B − ω_BN × ω_RN_B) + ω_BN × (J0 ω_BN + h_w); design = (K, P)."""
     sigma_BN, omega_BN_B, wheel = est
     K, P = design[0], design[1]
-    err = np.empty((4, 3))
+    err, ws = np.empty((4, 3)), np.empty((3, 3))
     ff, wr, H, gyro, h = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for j in range(sigma_BN.shape[0]):
         J0, G, Js = nominal_row(model[j], wheel.shape[1])
         w = omega_BN_B[j]
-        attitude_error_into(sigma_BN[j], w, ref, err)
+        attitude_error_into(sigma_BN[j], w, ref, err, ws)
         cross_into(w, err[ERR_OMEGA_RN_B], wr)
         wheel_momentum_into(G, Js, wheel[j], h)
         for i in range(3):

@@ -21,6 +21,7 @@ on; the others go on. MuJoCo's bad-state warnings stop every satellite (``non_fi
 diverged). Ctrl-C stops the run with ``interrupted``; everything up to that step is kept.
 """
 
+# ruff: noqa: F821 -- NAVIGATE, GUIDE, CONTROL, ESTIMATE, COMMAND: the free names of the templates, bound by compose
 from __future__ import annotations
 
 import math
@@ -41,7 +42,7 @@ from sat_model.actuators import applied_torque_into, apply_into, command_into
 from sat_model.attitude import quat_to_mrp
 from sat_model.attitude_kernels import mrp_subtract_into, mrp_to_dcm_into, principal_angle3, quat_to_mrp_into
 from sat_model.satellite import SatelliteBatch, read_state_into
-from sat_model.sensors import NOISE_PER_SAMPLE, sense_into
+from sat_model.sensors import sense_into
 from scenarios.attitude.control import AttitudeController
 from scenarios.attitude.guidance import Guidance
 from scenarios.attitude.metrics import N_KEPT, MetricsSetup, accumulate, finalize, new_accumulators
@@ -283,7 +284,7 @@ def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl,
             yield DIVERGED
             return
         if k > 0 and k % noise.shape[0] == 0:
-            yield REFILL
+            yield REFILL  # (once every NOISE_BLOCK steps)
         t = k * dt
         if k > 0:
             ESTIMATE(k, t, dt, qpos, qvel, sat_i, sat_f, noise, bus, nav_p, nav_s, guide_p, P, W, n_sig)
@@ -303,7 +304,7 @@ def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl,
                 t_phys += h
         else:
             yield n_sub
-            for i in range(n_sub):
+            for _ in range(n_sub):
                 t_phys += h
 
 
@@ -410,7 +411,7 @@ class AttitudeLoop:
         n = b.n
         b.reset(sigma_BN=np.zeros((n, 3)) if initial_sigma_BN is None else initial_sigma_BN,
                 omega_BN_B=np.zeros((n, 3)) if initial_omega_BN_B is None else initial_omega_BN_B)
-        buf = _Buffers(self, b.noise.block(NOISE_BLOCK) if b.noise.any else np.zeros((1, n, NOISE_PER_SAMPLE)))
+        buf = _Buffers(self, b.noise.block(NOISE_BLOCK))  # zeros for a batch without sensor noise
         status, message = self._loop(buf, progress, profile)
         return [self._result(buf, j, status, message) for j in range(n)]
 
@@ -436,7 +437,7 @@ class AttitudeLoop:
                         physics += clock() - t0
                 elif code == RESET:
                     buf.ctrl_s[:] = self.controller.reset(0.0, buf.estimate(), self.guidance(0.0))
-                elif code == REFILL:
+                elif code == REFILL and b.noise.any:
                     buf.noise[:] = b.noise.block(buf.noise.shape[0])
                 elif code == DIVERGED:
                     status, message = Status.NON_FINITE, (
@@ -446,7 +447,8 @@ class AttitudeLoop:
                 if progress is not None and count % 256 == 0:
                     progress(int(buf.box[BOX_K]) * self.dt, t_final)
         except KeyboardInterrupt:
-            status, message = Status.INTERRUPTED, f"interrupted by the user at t = {int(buf.box[BOX_K]) * self.dt:.6g} s"
+            t_now = int(buf.box[BOX_K]) * self.dt
+            status, message = Status.INTERRUPTED, f"interrupted by the user at t = {t_now:.6g} s"
         steps = int(buf.box[BOX_K]) + 1
         wall = clock() - wall0
         self.timing = LoopTiming(wall_s=wall, steps=steps, physics_us=1e6 * physics / steps if profile else None,

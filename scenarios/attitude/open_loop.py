@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import Literal, get_args
 
 import numpy as np
-
 from numba import njit
 
 import pptc
@@ -36,6 +35,7 @@ from scenarios.attitude.guidance import StepReference
 from scenarios.attitude.loop import AttitudeLoop
 from scenarios.attitude.metrics import MetricsSetup
 from scenarios.attitude.navigation import PassThrough
+from scenarios.config import ConfigError
 from scenarios.registry import RunContext, RunOutput, Scenario
 
 __all__ = [
@@ -297,7 +297,7 @@ def run(config: OpenLoopConfig, context: RunContext) -> RunOutput:
     status, message = res.status, res.message
     if status == Status.COMPLETED:
         message = "schedule applied to t_final"
-    k = int(round(ts["t"][-1] / dt)) if ts["t"].size else 0
+    k = round(float(ts["t"][-1]) / dt) if ts["t"].size else 0
     metrics = _metrics(ts, schedule, k, dt, wall, saturated)
     return RunOutput(status=status, message=message, metrics=metrics, timeseries=ts, table=_table(metrics))
 
@@ -381,9 +381,18 @@ def _table(m: dict) -> str:
     return "\n".join(f"{a.ljust(width)}  {b}" for a, b in rows)
 
 
+def check(config: OpenLoopConfig, seed: int) -> None:
+    """The spacecraft file loads and validates (ConfigError naming it)."""
+    try:
+        config.spacecraft_params()
+    except (ValueError, TypeError, FileNotFoundError) as exc:
+        raise ConfigError(f"spacecraft: {exc}") from None
+
+
 SCENARIO = Scenario(
     name="open-loop",
     summary="Flexible satellite driven by a piecewise-constant body-torque schedule (plant check)",
     config_type=OpenLoopConfig,
     run=run,
+    check=check,
 )

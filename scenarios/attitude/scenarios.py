@@ -171,9 +171,7 @@ class SpacecraftConfig:
     """The true spacecraft: a file, with some of its keys replaced for this scenario."""
 
     file: str = "default_spacecraft.toml"  # spacecraft TOML: a path, or a file in scenarios/configs/
-    # keys of the file replaced for this scenario, each "table.key = TOML value" (a panel is panels[i]):
-    # e.g. ["actuator.torque_limit = [20.0, 20.0, 20.0]", "sensors.gyro.noise_std = 1e-5"]
-    overrides: tuple[str, ...] = ()
+    overrides: tuple[str, ...] = ()  # keys of the file replaced here: "table.key = TOML value" (a panel: panels[i])
 
     def path(self) -> Path:
         p = Path(self.file).expanduser()
@@ -211,7 +209,7 @@ class SlewConfig:
             obj = getattr(self, section) if section else self
             for f in dataclasses.fields(obj):
                 v = getattr(obj, f.name)
-                if isinstance(v, float | int) and not isinstance(v, bool) or (
+                if (isinstance(v, float | int) and not isinstance(v, bool)) or (
                         isinstance(v, tuple) and v and all(isinstance(x, float | int) for x in v)):
                     _finite(f"{section + '.' if section else ''}{f.name}", v)
         self._check_ranges()

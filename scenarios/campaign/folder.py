@@ -21,7 +21,8 @@ from scenarios.campaign.statistics import severity, summarize
 from scenarios.config import ConfigError, load_toml, to_dict, to_toml
 from scenarios.runfolder import jsonable, versions, write_config, write_summary
 
-__all__ = ["ROWS_FILE", "check_against_nominal", "check_folder", "max_relative_difference", "read_rows", "record_sample", "run_campaign"]
+__all__ = ["ROWS_FILE", "check_against_nominal", "check_folder", "max_relative_difference", "read_rows",
+           "record_sample", "run_campaign"]
 
 ROWS_FILE = "samples.jsonl"
 
@@ -160,9 +161,7 @@ def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, work
     if path.exists() and path.stat().st_size != good:
         with path.open("r+b") as fh:  # drop the partial last line of a killed run
             fh.truncate(good)
-    b = batch
-    if workers > 1:  # every worker gets work while there is enough of it
-        b = max(1, min(b, math.ceil(len(pending) / workers)))
+    b = max(1, min(batch, math.ceil(len(pending) / workers))) if workers > 1 else batch  # work for every worker
     jobs = [tuple(pending[k:k + b]) for k in range(0, len(pending), b)]
     base = dict(scenario=name, kind="montecarlo", seed=campaign.seed, samples=campaign.samples,
                 versions=versions(), parameters=jsonable(to_dict(campaign)),
@@ -172,27 +171,7 @@ def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, work
         f"batches of up to {b}")
     run = sequential if workers == 1 and executor == "local" else EXECUTORS[executor]
     t0 = time.perf_counter()
-    done_now, status, message = 0, Status.RUNNING, "the campaign started and has not finished"
-    write_summary(out, summarize(campaign, rows, base | dict(status=status, message=message)))
-    try:
-        if jobs:
-            for batch_rows in run(campaign, jobs, workers, scheduler):
-                _append_rows(path, batch_rows)
-                for r in batch_rows:
-                    rows.setdefault(r["index"], r)
-                done_now += len(batch_rows)
-                elapsed = time.perf_counter() - t0
-                rate = done_now / elapsed
-                left = len(pending) - done_now
-                fails = sum(1 for i, r in rows.items() if i < campaign.samples and not r["pass"])
-                say(f"[{len(rows):>6}/{campaign.samples}] {rate:6.2f} samples/s  ETA {left / rate:7.0f} s  "
-                    f"failing so far: {fails}")
-                write_summary(out, summarize(campaign, rows, base | dict(status=status, message=message,
-                                                                         wall_time_s=elapsed)))
-        status, message = Status.COMPLETED, f"all {campaign.samples} samples done"
-    except KeyboardInterrupt:
-        status, message = Status.INTERRUPTED, (f"interrupted by the user after {done_now} new samples; rerun the same "
-                                          "command to resume")
+    status, message = _run_jobs(campaign, out, rows, base, run(campaign, jobs, workers, scheduler), len(pending), say)
     summary = summarize(campaign, rows, base | dict(status=status, message=message,
                                                     wall_time_s=time.perf_counter() - t0))
     write_summary(out, summary)
@@ -202,6 +181,33 @@ def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, work
         summary["worst_recording"] = record_sample(name, campaign, worst, out / "worst", stored=rows[worst])
         write_summary(out, summary)
     return summary
+
+
+def _run_jobs(campaign: MonteCarloConfig, out: Path, rows: dict, base: dict, batches, n_pending: int,
+              say: Callable[[str], None]) -> tuple[Status, str]:
+    """Append each finished batch to samples.jsonl (fsync'ed) and refresh summary.json; Ctrl-C stops after the
+    last whole batch."""
+    path = out / ROWS_FILE
+    t0 = time.perf_counter()
+    done_now, status, message = 0, Status.RUNNING, "the campaign started and has not finished"
+    write_summary(out, summarize(campaign, rows, base | dict(status=status, message=message)))
+    try:
+        for batch_rows in batches:
+            _append_rows(path, batch_rows)
+            for r in batch_rows:
+                rows.setdefault(r["index"], r)
+            done_now += len(batch_rows)
+            elapsed = time.perf_counter() - t0
+            rate = done_now / elapsed
+            fails = sum(1 for i, r in rows.items() if i < campaign.samples and not r["pass"])
+            say(f"[{len(rows):>6}/{campaign.samples}] {rate:6.2f} samples/s  ETA {(n_pending - done_now) / rate:7.0f} s"
+                f"  failing so far: {fails}")
+            write_summary(out, summarize(campaign, rows, base | dict(status=status, message=message,
+                                                                     wall_time_s=elapsed)))
+    except KeyboardInterrupt:
+        return Status.INTERRUPTED, (f"interrupted by the user after {done_now} new samples; rerun the same command "
+                                    "to resume")
+    return Status.COMPLETED, f"all {campaign.samples} samples done"
 
 
 def record_sample(name: str, campaign: MonteCarloConfig, index: int, folder: Path, stored: dict | None) -> dict:

@@ -55,26 +55,10 @@ def nominal_spacecraft(cfg: SlewConfig) -> SatelliteParams:
     return spacecraft_params(cfg, 0)
 
 
-def draw_sample(campaign: MonteCarloConfig, index: int, nominal=None) -> Sample:
-    """Draw sample ``index`` of ``campaign`` from its own seed: the same (S, index) always gives the same sample.
-
-    ``inertia_scale`` records the per-axis ratio diag(J0)/diag(J_locked,true) of the sample (the
-    inertia error the controller does not know); the run itself passes the nominal J0 to
-    ``run_attitude_batch`` (``nominal_inertia``), so the drawn products of inertia are unknown to it.
-
-    Raises
-    ------
-    CampaignError
-        The draw gives a non-physical hub (not positive definite, triangle inequality broken).
-    """
-    if nominal is None:
-        nominal = nominal_spacecraft(campaign.scenario)
-    disp, S = campaign.dispersion, campaign.seed
-    drawn: dict[str, float] = {}
-
-    # hub inertia: principal moments scaled, products added
-    inert = disp.inertia
-    dev = _deviates(_rng(S, index, _STREAM_INERTIA), inert.distribution, 6)
+def _draw_hub(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, drawn: dict) -> Hub:
+    """Hub inertia: the principal moments scaled by (1 + δ), the products added (a share of the smallest moment)."""
+    inert = campaign.dispersion.inertia
+    dev = _deviates(_rng(campaign.seed, index, _STREAM_INERTIA), inert.distribution, 6)
     J = np.array(nominal.hub.inertia_B, dtype=float)
     J_small = float(np.min(np.linalg.eigvalsh(J)))
     for i in range(3):
@@ -90,10 +74,13 @@ def draw_sample(campaign: MonteCarloConfig, index: int, nominal=None) -> Sample:
     for (i, j), name in zip(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)), ("xx", "yy", "zz", "xy", "xz", "yz"),
                             strict=True):
         drawn[f"hub_J{name}_kgm2"] = float(J[i, j])
+    return hub
 
-    # panels: stiffness and damping per panel
-    pd = disp.panels
-    dev = _deviates(_rng(S, index, _STREAM_PANELS), pd.distribution, 2 * len(nominal.panels))
+
+def _draw_panels(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, drawn: dict) -> tuple[Panel, ...]:
+    """Stiffness and damping of each panel's hinge, scaled by (1 + δ)."""
+    pd = campaign.dispersion.panels
+    dev = _deviates(_rng(campaign.seed, index, _STREAM_PANELS), pd.distribution, 2 * len(nominal.panels))
     panels = []
     for k, p in enumerate(nominal.panels):
         stiffness = p.stiffness * (1.0 + dev[2 * k] * pd.stiffness_pct / 100.0)
@@ -101,42 +88,44 @@ def draw_sample(campaign: MonteCarloConfig, index: int, nominal=None) -> Sample:
         panels.append(dataclasses.replace(p, stiffness=stiffness, damping=damping))
         drawn[f"{p.name}_stiffness_Nm_rad"] = stiffness
         drawn[f"{p.name}_damping_Nms_rad"] = damping
-    panels_t: tuple[Panel, ...] = tuple(panels)
+    return tuple(panels)
 
-    # sensors: bias per sample, noise seed per sample (levels as in the scenario)
-    sd = disp.sensors
+
+def _draw_sensors(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, drawn: dict):
+    """The gyro bias and the noise seed of the sample (the noise levels are the spacecraft's)."""
+    S = campaign.seed
+    sd = campaign.dispersion.sensors
     dev = _deviates(_rng(S, index, _STREAM_SENSORS), sd.distribution, 3)
     bias = np.asarray(nominal.sensors.gyro.bias_B) + dev * sd.gyro_bias
     noise_seed = int(np.random.SeedSequence(S, spawn_key=(index, _STREAM_NOISE_SEED)).generate_state(1, np.uint64)[0]
                      >> np.uint64(1))
-    # the noise is pinned to the sample (stream 0 of its own seed), not to its position in a batch
-    sensors = dataclasses.replace(nominal.sensors, gyro=Gyro(noise_std=nominal.sensors.gyro.noise_std,
-                                                             bias_B=tuple(bias.tolist())), seed=noise_seed, stream=0)
     for a, b in zip("xyz", bias, strict=True):
         drawn[f"gyro_bias_{a}_rad_s"] = float(b)
     drawn["sensor_noise_seed"] = noise_seed
+    # the noise is pinned to the sample (stream 0 of its own seed), not to its position in a batch
+    return dataclasses.replace(nominal.sensors, gyro=Gyro(noise_std=nominal.sensors.gyro.noise_std,
+                                                          bias_B=tuple(bias.tolist())), seed=noise_seed, stream=0)
 
-    # disturbance: amplitude scale, phases
-    dd = disp.disturbance
-    rng = _rng(S, index, _STREAM_DISTURBANCE)
+
+def _draw_disturbance(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, drawn: dict) -> Disturbance:
+    """The disturbance's amplitude scaled by (1 + δ), and its harmonic phase drawn when asked."""
+    dd = campaign.dispersion.disturbance
+    rng = _rng(campaign.seed, index, _STREAM_DISTURBANCE)
     scale = 1.0 + float(_deviates(rng, dd.distribution, 1)[0]) * dd.amplitude_pct / 100.0
     phase = rng.uniform(0.0, 2.0 * math.pi, 3) if dd.random_phase else np.asarray(nominal.disturbance.phase)
     dist = nominal.disturbance
-    disturbance = Disturbance(constant_B=tuple((np.asarray(dist.constant_B) * scale).tolist()),
-                              amplitude_B=tuple((np.asarray(dist.amplitude_B) * scale).tolist()),
-                              frequency=dist.frequency, phase=tuple(phase.tolist()))
     drawn["disturbance_scale"] = scale
     for a, ph in zip("xyz", phase, strict=True):
         drawn[f"disturbance_phase_{a}_rad"] = float(ph)
+    return Disturbance(constant_B=tuple((np.asarray(dist.constant_B) * scale).tolist()),
+                       amplitude_B=tuple((np.asarray(dist.amplitude_B) * scale).tolist()),
+                       frequency=dist.frequency, phase=tuple(phase.tolist()))
 
-    true = dataclasses.replace(nominal, hub=hub, panels=panels_t, sensors=sensors, disturbance=disturbance)
-    J_nom = np.diag(nominal.locked_inertia_B) * np.asarray(campaign.scenario.uncertainty.inertia_scale)
-    J_true = np.diag(true.locked_inertia_B)
-    for a, jt, jn in zip("xyz", J_true, J_nom, strict=True):
-        drawn[f"inertia_error_{a}"] = float(jt / jn - 1.0)  # truth relative to the controller's model
-    # initial attitude (rotation vector, per axis) and rate errors; the reference starts at N (σ_RN(0) = 0)
-    ini = disp.initial
-    dev = _deviates(_rng(S, index, _STREAM_INITIAL), ini.distribution, 6)
+
+def _draw_initial(campaign: MonteCarloConfig, index: int, drawn: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The initial attitude (a rotation vector, per axis, as an MRP) and rate errors; the reference starts at N."""
+    ini = campaign.dispersion.initial
+    dev = _deviates(_rng(campaign.seed, index, _STREAM_INITIAL), ini.distribution, 6)
     phi = dev[:3] * math.radians(ini.attitude_deg)
     omega0 = dev[3:] * math.radians(ini.rate_deg_s)
     angle = float(np.linalg.norm(phi))
@@ -144,5 +133,32 @@ def draw_sample(campaign: MonteCarloConfig, index: int, nominal=None) -> Sample:
     for a, ph, w in zip("xyz", phi, omega0, strict=True):
         drawn[f"initial_attitude_{a}_rad"] = float(ph)
         drawn[f"initial_rate_{a}_rad_s"] = float(w)
+    return sigma0, omega0
+
+
+def draw_sample(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams | None = None) -> Sample:
+    """Draw sample ``index`` of ``campaign`` from its own seed: the same (S, index) always gives the same sample.
+
+    ``inertia_scale`` records the per-axis ratio diag(J0)/diag(J_locked,true) of the sample (the inertia
+    error the controller does not know); the run itself gives the controller the nominal J0, so the drawn
+    products of inertia are unknown to it.
+
+    Raises
+    ------
+    CampaignError
+        The draw gives a non-physical hub (not positive definite, triangle inequality broken).
+    """
+    if nominal is None:
+        nominal = nominal_spacecraft(campaign.scenario)
+    drawn: dict[str, float] = {}
+    true = dataclasses.replace(nominal, hub=_draw_hub(campaign, index, nominal, drawn),
+                               panels=_draw_panels(campaign, index, nominal, drawn),
+                               sensors=_draw_sensors(campaign, index, nominal, drawn),
+                               disturbance=_draw_disturbance(campaign, index, nominal, drawn))
+    J_nom = np.diag(nominal.locked_inertia_B) * np.asarray(campaign.scenario.uncertainty.inertia_scale)
+    J_true = np.diag(true.locked_inertia_B)
+    for a, jt, jn in zip("xyz", J_true, J_nom, strict=True):
+        drawn[f"inertia_error_{a}"] = float(jt / jn - 1.0)  # truth relative to the controller's model
+    sigma0, omega0 = _draw_initial(campaign, index, drawn)
     return Sample(index=index, params=true, inertia_scale=tuple((J_nom / J_true).tolist()), drawn=drawn,
                   initial_sigma_BN=tuple(sigma0.tolist()), initial_omega_BN_B=tuple(omega0.tolist()))

@@ -1,1 +1,1 @@
-"""The paper's two benchmark plants: Example 1 (:mod:`.ex1`) and Example 2 with the baselines and ablations (:mod:`.ex2`)."""
+"""The paper's two benchmark plants: Example 1 (:mod:`.ex1`), Example 2 with baselines and ablations (:mod:`.ex2`)."""

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
 import pptc
+from pptc import Status
+from scenarios.config import ConfigError
 from scenarios.registry import RunContext, RunOutput, Scenario
 
 __all__ = ["EX1", "Example1Config", "Example1Plant", "SolverConfig", "example1_controller", "run_example1"]
@@ -124,6 +125,19 @@ def output_grid(t_final: float, dt: float, must_include: tuple[float, ...] = ())
     return np.unique(np.concatenate([grid, [t for t in must_include if 0 < t < t_final]]))
 
 
+def check_example1(cfg: Example1Config, seed: int) -> None:
+    """Every check that can be made before the run: each design, and x(0) inside its funnel (ConfigError)."""
+    for sb in cfg.sigma_bars:
+        ctrl = example1_controller(cfg, sb)
+        try:
+            ctrl.check(0.0, np.array([[cfg.x0]]))
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f"sigma_bar = {sb:g}: {exc}") from None
+        reason = pptc.compile_reason(Example1Plant(), ctrl)
+        if cfg.solver.engine == "compiled" and reason is not None:
+            raise ConfigError(f'solver.engine = "compiled" is refused: this closed loop cannot be compiled: {reason}')
+
+
 def run_example1(cfg: Example1Config, ctx: RunContext) -> RunOutput:
     t_eval = output_grid(cfg.t_final, cfg.output_dt, (cfg.T,))
     solver = cfg.solver.build()
@@ -157,10 +171,10 @@ def run_example1(cfg: Example1Config, ctx: RunContext) -> RunOutput:
             ("energy", res.energy[:, 0]), ("sigma1", res.sigma1), ("sigma2", res.sigma2),
         ):
             series[f"{key}/{name}"] = arr
-        if res.status == "interrupted":
+        if res.status == Status.INTERRUPTED:
             break
-    bad = [s for s in statuses if s[1] != "completed"]
-    status = bad[0][1] if bad else "completed"
+    bad = [s for s in statuses if s[1] != Status.COMPLETED]
+    status = bad[0][1] if bad else Status.COMPLETED
     message = "; ".join(f"sigma_bar={k}: {m}" for k, _, m in statuses)
     comparison = _ex1_comparison(metrics, cfg)
     return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
@@ -221,4 +235,5 @@ EX1 = Scenario(
     config_type=Example1Config,
     run=run_example1,
     record="scenarios.recording.paper:record_example1",
+    check=check_example1,
 )

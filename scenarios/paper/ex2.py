@@ -31,13 +31,14 @@ import itertools
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from numba import njit
 
 import pptc
+from pptc import Status
 from pptc.baselines import AdaptiveDSC, DSCDesign
+from scenarios.config import ConfigError
 from scenarios.paper.ex1 import SolverConfig, output_grid
 from scenarios.registry import RunContext, RunOutput, Scenario
 
@@ -374,6 +375,22 @@ def _gain_checks(res: pptc.SimulationResult, i_T: np.ndarray) -> dict:
             "sigma1_min_after_T": float(np.min(s1[k:])), "sigma2_final": float(s2[-1])}
 
 
+def check_example2(cfg: Example2Config, seed: int) -> None:
+    """Every check that can be made before the run: each controller's design, and x(0) inside its funnel."""
+    plant = Example2Plant()
+    x0 = np.array(cfg.x0)
+    for name in cfg.controllers:
+        ctrl = build_controller(name, cfg)
+        try:
+            ctrl.check(0.0, plant.chain_state(0.0, x0))
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f"controller {name!r}: {exc}") from None
+        reason = pptc.compile_reason(plant, ctrl)
+        if cfg.solver.engine == "compiled" and reason is not None:
+            raise ConfigError(f'solver.engine = "compiled" is refused for controller {name!r}: this closed loop '
+                              f"cannot be compiled: {reason}")
+
+
 def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
     t_eval = output_grid(cfg.t_final, cfg.output_dt, (cfg.T, 5.0, 10.0, 15.0))
     solver = cfg.solver.build()
@@ -403,10 +420,10 @@ def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
             columns.update(gamma_hat1=res.gamma_hat[:, 0, 0], sigma1=res.sigma1, sigma2=res.sigma2)
         for col, arr in columns.items():
             series[f"{name}/{col}"] = np.asarray(arr)
-        if res.status == "interrupted":
+        if res.status == Status.INTERRUPTED:
             break
-    bad = [s for s in statuses if s[1] != "completed"]
-    status = bad[0][1] if bad else "completed"
+    bad = [s for s in statuses if s[1] != Status.COMPLETED]
+    status = bad[0][1] if bad else Status.COMPLETED
     message = "; ".join(f"{n}: {m}" for n, _, m in statuses)
     claims = comparison_paragraph(metrics, cfg)  # T, rho_T and the solver are in summary.json "parameters"
     return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
@@ -444,15 +461,24 @@ def _yes(flag: bool) -> str:
 def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
     """What the paper claims and what this run shows, claim by claim, computed from the metrics."""
     p = metrics.get("proposed")
-    parts = []
     if p is None:
         return "Paper claims not checked: the proposed controller was not run."
     if p["status"] != "completed":
         return f"Paper claims not checked: the proposed controller did not complete ({p['message']})."
+    d = metrics.get("dsc")
+    parts = [*_claims_error(p, cfg), *_claim_filter(p, d, cfg), *_claims_against_dsc(p, d),
+             *_claims_bounded(p, d, cfg)]
+    if p["max_e_15_20"] is not None:
+        parts += _ablations(metrics, p)
+    return " ".join(parts)
+
+
+def _claims_error(p: dict, cfg: Example2Config) -> list[str]:
+    """(1) the funnel and |e(T)| ≤ ρ_T, (2) the error window by window after T."""
     eT = abs(p["e_T"])
-    parts.append(f"(1) Paper: e(t) reaches the prescribed region within T and stays in the funnel. Ours: |e(T)| ="
-                 f" {eT:.3g} {'<=' if eT <= cfg.rho_T else '>'} rho_T = {cfg.rho_T:g} ({_yes(eT <= cfg.rho_T)}),"
-                 f" max |e|/rho = {p['max_ratio']:.3f} ({_yes(p['max_ratio'] < 1)}).")
+    parts = [f"(1) Paper: e(t) reaches the prescribed region within T and stays in the funnel. Ours: |e(T)| ="
+             f" {eT:.3g} {'<=' if eT <= cfg.rho_T else '>'} rho_T = {cfg.rho_T:g} ({_yes(eT <= cfg.rho_T)}),"
+             f" max |e|/rho = {p['max_ratio']:.3f} ({_yes(p['max_ratio'] < 1)})."]
     wins = [p.get(f"max_e_{a:g}_{b:g}") for a, b in _windows(cfg)]
     if all(w is not None for w in wins):
         dec = all(a > b for a, b in itertools.pairwise(wins))
@@ -462,44 +488,56 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
             + f"; decreasing window by window: {_yes(dec)}; the last window is {wins[-1] / cfg.rho_T:.1%} of rho_T."
             " A 20 s run cannot show a limit; it shows whether the error keeps shrinking."
         )
+    return parts
+
+
+def _claim_filter(p: dict, d: dict | None, cfg: Example2Config) -> list[str]:
+    """(3) the filter error ω₁ within T and after, against the DSC's."""
     ww = [p.get(f"max_w1_{a:g}_{b:g}") for a, b in _windows(cfg)]
-    d = metrics.get("dsc")
-    if all(w is not None for w in ww):
-        dec = all(a > b for a, b in itertools.pairwise(ww))
-        text = ("(3) Paper: the filter error w1 is driven to a small region within T and converges to zero. Ours:"
-                f" max |w1| on [0, T] = {p['max_w1_before_T']:.3g}, |w1(T)| = {abs(p['w1_T']):.3g};"
-                " max |w1| on the same windows = " + ", ".join(f"{w:.2e}" for w in ww)
-                + f"; decreasing: {_yes(dec)}.")
-        if d is not None and d.get("max_w1_15_20") is not None:
-            smaller = ww[-1] < d["max_w1_15_20"]
-            text += (f" Paper: with the DSC baseline it does not vanish. Ours: max |w1| on [15,20] = "
-                     f"{d['max_w1_15_20']:.2e} (dsc) vs {ww[-1]:.2e} (proposed), proposed/dsc = "
-                     f"{ww[-1] / d['max_w1_15_20']:.3g}.")
-        else:
-            smaller = True
-        text += (" Claim reproduced: " + ("yes." if dec and smaller else
-                                          "NO (w1 does not shrink under the proposed law within the horizon"
-                                          + ("" if smaller else ", and it is larger than under the DSC baseline")
-                                          + f"; this run's filter gain varsigma_omega = {cfg.varsigma_omega:g}."
-                                          " docs/paper_ex2.md, Sensitivity: with the paper's parameters the loop"
-                                          " oscillates fast after T and w1 is the size of alpha1's swing; the"
-                                          " filter gain decides whether it oscillates (varsigma_omega >= 5: it"
-                                          " hardly does); a small eps(t) is not necessary for it)."))
-        parts.append(text)
-    if d is not None and d["status"] == "completed" and d["max_e_15_20"] is not None and p["max_e_15_20"]:
-        parts.append(
-            f"(4) Paper: the DSC baseline keeps a persistent tracking error. Ours: max |e| on [15,20] = "
-            f"{d['max_e_15_20']:.2e} (dsc) vs {p['max_e_15_20']:.2e} (proposed), ratio "
-            f"{d['max_e_15_20'] / p['max_e_15_20']:.3g}; dsc |e(T)| = {abs(d['e_T']):.3g}."
-        )
-        less = p["u_0"] < d["u_0"]
-        parts.append(
-            f"(5) Paper: the proposed law needs less initial control effort. Ours: |u(0)| = {p['u_0']:.3g} (proposed)"
-            f" vs {d['u_0']:.3g} (dsc): {_yes(less)}; max |u| {p['u_max']:.3g} vs {d['u_max']:.3g}; int u^2 "
-            f"{p['energy']:.4g} vs {d['energy']:.4g}."
-        )
-    parts.append(f"(6) Paper: the estimates remain bounded. Ours: max |estimate| = {p['estimates_max']:.3g},"
-                 f" final (theta1, theta2, gamma1) = ({', '.join(f'{v:.3g}' for v in p['estimates_final'])}).")
+    if not all(w is not None for w in ww):
+        return []
+    dec = all(a > b for a, b in itertools.pairwise(ww))
+    text = ("(3) Paper: the filter error w1 is driven to a small region within T and converges to zero. Ours:"
+            f" max |w1| on [0, T] = {p['max_w1_before_T']:.3g}, |w1(T)| = {abs(p['w1_T']):.3g};"
+            " max |w1| on the same windows = " + ", ".join(f"{w:.2e}" for w in ww)
+            + f"; decreasing: {_yes(dec)}.")
+    if d is not None and d.get("max_w1_15_20") is not None:
+        smaller = ww[-1] < d["max_w1_15_20"]
+        text += (f" Paper: with the DSC baseline it does not vanish. Ours: max |w1| on [15,20] = "
+                 f"{d['max_w1_15_20']:.2e} (dsc) vs {ww[-1]:.2e} (proposed), proposed/dsc = "
+                 f"{ww[-1] / d['max_w1_15_20']:.3g}.")
+    else:
+        smaller = True
+    text += (" Claim reproduced: " + ("yes." if dec and smaller else
+                                      "NO (w1 does not shrink under the proposed law within the horizon"
+                                      + ("" if smaller else ", and it is larger than under the DSC baseline")
+                                      + f"; this run's filter gain varsigma_omega = {cfg.varsigma_omega:g}."
+                                      " docs/paper_ex2.md, Sensitivity: with the paper's parameters the loop"
+                                      " oscillates fast after T and w1 is the size of alpha1's swing; the"
+                                      " filter gain decides whether it oscillates (varsigma_omega >= 5: it"
+                                      " hardly does); a small eps(t) is not necessary for it)."))
+    return [text]
+
+
+def _claims_against_dsc(p: dict, d: dict | None) -> list[str]:
+    """(4) the DSC's persistent error, (5) the initial control effort."""
+    if d is None or d["status"] != "completed" or d["max_e_15_20"] is None or not p["max_e_15_20"]:
+        return []
+    less = p["u_0"] < d["u_0"]
+    return [
+        f"(4) Paper: the DSC baseline keeps a persistent tracking error. Ours: max |e| on [15,20] = "
+        f"{d['max_e_15_20']:.2e} (dsc) vs {p['max_e_15_20']:.2e} (proposed), ratio "
+        f"{d['max_e_15_20'] / p['max_e_15_20']:.3g}; dsc |e(T)| = {abs(d['e_T']):.3g}.",
+        f"(5) Paper: the proposed law needs less initial control effort. Ours: |u(0)| = {p['u_0']:.3g} (proposed)"
+        f" vs {d['u_0']:.3g} (dsc): {_yes(less)}; max |u| {p['u_max']:.3g} vs {d['u_max']:.3g}; int u^2 "
+        f"{p['energy']:.4g} vs {d['energy']:.4g}.",
+    ]
+
+
+def _claims_bounded(p: dict, d: dict | None, cfg: Example2Config) -> list[str]:
+    """(6) the estimates, (7) the states, ξ and r stay bounded, (8) σ₁ and σ₂."""
+    parts = [f"(6) Paper: the estimates remain bounded. Ours: max |estimate| = {p['estimates_max']:.3g},"
+             f" final (theta1, theta2, gamma1) = ({', '.join(f'{v:.3g}' for v in p['estimates_final'])})."]
     ms = p["max_abs_states"]
     dsc_ran = d is not None and d["status"] == "completed"
     text = (f"(7) Paper: states, xi and r stay bounded{' under both controllers' if dsc_ran else ''}. Ours: max"
@@ -516,8 +554,11 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
                      f" sigma2 vanishes. Ours: sigma1(0) = {p['sigma1_0']:g}, sigma2(0) = {p['sigma2_0']:g},"
                      f" sigma1(T) = {p['sigma1_T']:g}, sigma2(T) = {p['sigma2_T']:g}, min sigma1 after T ="
                      f" {p['sigma1_min_after_T']:g}, sigma2 at the end = {p['sigma2_final']:.3g}: {_yes(ok)}.")
-    if p["max_e_15_20"] is None:
-        return " ".join(parts)
+    return parts
+
+
+def _ablations(metrics: dict, p: dict) -> list[str]:
+    """Each ablation against the proposed law."""
     abl = []
     for name, what in (("ablation-constant-leakage", "constant leakage (sigma2 = sigma1)"),
                        ("ablation-exp-funnel", "exponential funnel"),
@@ -531,11 +572,11 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
         abl.append(f"{what}: |e(T)| {abs(a['e_T']):.3g}, max |e| on [15,20] {a['max_e_15_20']:.2e}"
                    f" ({a['max_e_15_20'] / p['max_e_15_20']:.3g}x proposed), |u(0)| {a['u_0']:.3g}"
                    f" ({a['u_0'] / p['u_0']:.3g}x), max |u| {a['u_max']:.3g}, int u^2 {a['energy']:.4g}")
-    if abl:
-        parts.append("Ablations, against the proposed law (|e(T)| " f"{eT:.3g}, max |e| on [15,20] "
-                     f"{p['max_e_15_20']:.2e}, |u(0)| {p['u_0']:.3g}, max |u| {p['u_max']:.3g}, int u^2 "
-                     f"{p['energy']:.4g}): " + "; ".join(abl) + ".")
-    return " ".join(parts)
+    if not abl:
+        return []
+    return ["Ablations, against the proposed law (|e(T)| " f"{abs(p['e_T']):.3g}, max |e| on [15,20] "
+            f"{p['max_e_15_20']:.2e}, |u(0)| {p['u_0']:.3g}, max |u| {p['u_max']:.3g}, int u^2 "
+            f"{p['energy']:.4g}): " + "; ".join(abl) + "."]
 
 
 EX2 = Scenario(
@@ -544,6 +585,7 @@ EX2 = Scenario(
     config_type=Example2Config,
     run=run_example2,
     record="scenarios.recording.paper:record_example2",
+    check=check_example2,
     controllers=CONTROLLERS,
     select_controller=lambda name: [f'controllers=["{name}"]'],
 )

@@ -34,14 +34,21 @@ def _quat_about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) -> None:
     """The spacecraft in 3D (hub, panels at their true hinge angles, body axes, boresight, the reference
     attitude as ghost axes), every funnel and signal per axis, and the run's events."""
-    cfg = out.extra["config"]
     params: SatelliteParams = out.extra["params"]
     s = out.timeseries
     t = s["t"]
     if t.size == 0:
         return
+    app = f"pptc-{out.extra.get('scenario', 'attitude')}"
+    with Recording(path, app, recording_id, blueprint=_blueprint(), spawn=spawn) as rec:
+        _spacecraft(rec, params, s, t)
+        lim = _signals(rec, out, params, s, t)
+        _events(rec, out, s, t, lim)
+
+
+def _blueprint() -> rrb.Blueprint:
+    """The 3D view and the events; the funnels and the pointing error; the other signals in tabs."""
     axes = "xyz"
-    pptc_run = "z" in s
     err_views = [rrb.TimeSeriesView(origin=f"/att/err/{a}", name=f"e_{a} = 4 sigma_BR,{a} inside ±rho [deg]")
                  for a in axes]
     bp = rrb.Blueprint(
@@ -70,94 +77,107 @@ def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
         rrb.TimePanel(timeline="sim_time"),
         collapse_panels=True,
     )
-    app = f"pptc-{out.extra.get('scenario', 'attitude')}"
-    with Recording(path, app, recording_id, blueprint=bp, spawn=spawn) as rec:
-        # ---- 3D, static geometry
-        rec.static("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP)
-        rec.static("/world/sc", rr.TransformAxes3D(2.0))
-        rec.static("/world/sc/hub", rr.Boxes3D(half_sizes=[_box_half_sizes(params.hub.mass, params.hub.inertia_B)],
-                                               colors=[(190, 190, 200)], fill_mode="solid"))
-        rec.static("/world/sc/boresight", rr.Arrows3D(vectors=[[3.5, 0, 0]], origins=[[0, 0, 0]],
-                                                      colors=[(255, 60, 0)], radii=0.04, labels=["boresight +x_B"]))
-        for w in params.wheels:
-            rec.static(f"/world/sc/wheels/{w.name}", rr.Arrows3D(vectors=[np.asarray(w.spin_axis_B) * 0.3],
-                                                                origins=[w.position_B], colors=[(80, 80, 255)]))
-        ref_colors = [(255, 120, 120, 110), (120, 255, 120, 110), (120, 120, 255, 110)]
-        rec.static("/world/ref", rr.Arrows3D(vectors=np.eye(3) * 2.6, origins=np.zeros((3, 3)), colors=ref_colors,
-                                             radii=0.03, labels=["x_R", "y_R", "z_R"]))
-        T_col = rr.TimeColumn("sim_time", duration=t)
-        q_xyzw = s["q_BN"][:, [1, 2, 3, 0]]  # scalar-first q_BN → Rerun's xyzw; child (B) → parent (N)
-        rec.rec.send_columns("/world/sc", indexes=[T_col], columns=rr.Transform3D.columns(quaternion=q_xyzw))
-        q_RN = mrp_to_quat(s["sigma_RN"])[:, [1, 2, 3, 0]]
-        rec.rec.send_columns("/world/ref", indexes=[T_col], columns=rr.Transform3D.columns(quaternion=q_RN))
-        for j, p in enumerate(params.panels):
-            base = f"/world/sc/{p.name}"
-            R = p.dcm_BS
-            half = _box_half_sizes(p.mass, p.inertia_S)
-            # hinge frame: at the hinge point, axes (s1, s2, s3); the plate sits at d along s1
-            q0 = dcm_to_quat(R.T)  # [S→B] rotation as q (scalar first) of [SB] = R^T
-            rec.static(base, rr.Transform3D(translation=p.hinge_point_B,
-                                            quaternion=rr.Quaternion(xyzw=q0[[1, 2, 3, 0]])))
-            rec.static(f"{base}/flex/plate", rr.Boxes3D(centers=[[p.cm_distance, 0, 0]], half_sizes=[half],
-                                                        colors=[(40, 60, 160)], fill_mode="solid"))
-            # the true hinge angle: a right-handed rotation about s2 (the hinge frame's y axis)
-            qf = _quat_about(np.array([0.0, 1.0, 0.0]), s["panel_angle"][:, j])
-            rec.rec.send_columns(f"{base}/flex", indexes=[T_col], columns=rr.Transform3D.columns(quaternion=qf))
-        # ---- time series
-        deg = 180.0 / np.pi
-        for i, a in enumerate(axes):
-            rec.series(f"/att/err/{a}/e", t, s["e"][:, i] * deg, names=f"e_{a}")
-            rec.funnel(f"/att/err/{a}/funnel", t, s["rho"][:, i] * deg)
-        rec.series("/att/pointing_deg", t, s["pointing_error_deg"], names="pointing error [deg]")
-        rec.series("/att/pointing/log10_error", t, np.log10(np.maximum(s["pointing_error_deg"], 1e-9)),
-                   names="log10(pointing error / deg)")
-        rec.series("/att/pointing/log10_target", t, np.full_like(t, np.log10(cfg.precision_deg)),
-                   names="log10(precision target)", colors=[(150, 150, 150)], width=1.0)
-        lim = float(max(params.actuator.torque_limit)) if not params.wheels else None
-        rec.series("/act/torque/applied", t, s["torque_B"], names=["tau_x", "tau_y", "tau_z"])
-        if lim is not None:
-            rec.series("/act/torque/limits", t, np.column_stack([np.full_like(t, lim), np.full_like(t, -lim)]),
-                       names=["+limit", "-limit"], colors=[(150, 150, 150)] * 2, width=1.0)
-        rec.series("/att/omega/body", t, s["omega_BN_B"] * deg, names=["wx", "wy", "wz"])
-        rec.series("/att/omega/reference", t, s["omega_RN_B"] * deg, names=["wr_x", "wr_y", "wr_z"],
-                   colors=[(255, 160, 160), (160, 255, 160), (160, 160, 255)], width=1.0)
-        rec.series("/flex/panel_angle", t, s["panel_angle"], names=[p.name for p in params.panels])
-        if params.wheels:
-            rec.series("/act/wheels/speed", t, s["wheel_speed"], names=[w.name for w in params.wheels])
-            w_lim = np.array([w.speed_limit for w in params.wheels])
-            hit = np.flatnonzero(np.any(np.abs(s["wheel_speed"]) >= 0.999 * w_lim, axis=1))
-            if hit.size:
-                rec.event(t[hit[0]], "wheel speed saturation", "warn")
-        if pptc_run:  # the chain controllers' signals (each logs its own)
-            rec.series("/ctrl/z/z1", t, s["z"][:, :, 0], names=["z1_x", "z1_y", "z1_z"])
-            rec.series("/ctrl/z/z2", t, s["z"][:, :, 1], names=["z2_x", "z2_y", "z2_z"])
-            rec.series("/ctrl/omega/w1", t, s["omega"][:, :, 0], names=["w1_x", "w1_y", "w1_z"])
-            rec.series("/ctrl/u/u", t, s["u"], names=["u_x", "u_y", "u_z"])
-            if "sigma1" in s:
-                rec.series("/ctrl/gains/sigma", t, np.column_stack([s["sigma1"], s["sigma2"]]),
-                           names=["sigma1", "sigma2"])
-            for k in range(2):
-                rec.series(f"/ctrl/estimates/theta_hat{k + 1}", t, s["theta_hat"][:, :, k],
-                           names=[f"theta_hat{k + 1}_{a}" for a in axes])
-            if "gamma_hat" in s:
-                rec.series("/ctrl/estimates/gamma_hat1", t, s["gamma_hat"][:, :, 0],
-                           names=[f"gamma_hat1_{a}" for a in axes])
-            rec.series("/ctrl/estimates/r", t, s["r"], names=[f"r_{a}" for a in axes])
-        # ---- events
-        T = cfg.controller.T
-        if t[-1] >= T:
-            rec.event(T, f"prescribed time T = {T:g} s reached: pointing error "
-                         f"{out.metrics.get('pointing_error_at_T_deg')} deg")
-        margin = 1.0 - np.abs(s["e"]) / s["rho"]
-        low = np.flatnonzero(np.min(margin, axis=1) < 0.05)
-        if low.size:
-            rec.event(t[low[0]], f"funnel margin below 5 % ({np.min(margin[low[0]]):.3f})", "warn")
-        sat = np.flatnonzero(np.any(np.abs(s["torque_cmd_B"]) > lim, axis=1)) if lim is not None else np.zeros(0)
-        if sat.size:
-            rec.event(t[sat[0]], f"torque saturation: |tau_cmd| > {lim:g} N m ({sat.size} control steps)", "warn")
-        level = {Status.COMPLETED: "info", Status.TARGET_MISSED: "warn"}.get(out.status, "error")
-        if out.status == Status.FUNNEL_BREACHED:
-            rec.event(t[-1], f"funnel breached: {out.message}", "error")
-        if out.status == Status.NON_FINITE:
-            rec.event(t[-1], f"non-finite state: {out.message}", "error")
-        rec.event(t[-1], f"run finished: status {out.status} ({out.message})", level)
+    return bp
+
+
+def _spacecraft(rec: Recording, params: SatelliteParams, s: dict, t: np.ndarray) -> None:
+    """The static geometry, the body and reference attitudes, the panels at their true hinge angles."""
+    rec.static("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP)
+    rec.static("/world/sc", rr.TransformAxes3D(2.0))
+    rec.static("/world/sc/hub", rr.Boxes3D(half_sizes=[_box_half_sizes(params.hub.mass, params.hub.inertia_B)],
+                                           colors=[(190, 190, 200)], fill_mode="solid"))
+    rec.static("/world/sc/boresight", rr.Arrows3D(vectors=[[3.5, 0, 0]], origins=[[0, 0, 0]],
+                                                  colors=[(255, 60, 0)], radii=0.04, labels=["boresight +x_B"]))
+    for w in params.wheels:
+        rec.static(f"/world/sc/wheels/{w.name}", rr.Arrows3D(vectors=[np.asarray(w.spin_axis_B) * 0.3],
+                                                            origins=[w.position_B], colors=[(80, 80, 255)]))
+    ref_colors = [(255, 120, 120, 110), (120, 255, 120, 110), (120, 120, 255, 110)]
+    rec.static("/world/ref", rr.Arrows3D(vectors=np.eye(3) * 2.6, origins=np.zeros((3, 3)), colors=ref_colors,
+                                         radii=0.03, labels=["x_R", "y_R", "z_R"]))
+    T_col = rr.TimeColumn("sim_time", duration=t)
+    q_xyzw = s["q_BN"][:, [1, 2, 3, 0]]  # scalar-first q_BN → Rerun's xyzw; child (B) → parent (N)
+    rec.rec.send_columns("/world/sc", indexes=[T_col], columns=rr.Transform3D.columns(quaternion=q_xyzw))
+    q_RN = mrp_to_quat(s["sigma_RN"])[:, [1, 2, 3, 0]]
+    rec.rec.send_columns("/world/ref", indexes=[T_col], columns=rr.Transform3D.columns(quaternion=q_RN))
+    for j, p in enumerate(params.panels):
+        base = f"/world/sc/{p.name}"
+        R = p.dcm_BS
+        half = _box_half_sizes(p.mass, p.inertia_S)
+        # hinge frame: at the hinge point, axes (s1, s2, s3); the plate sits at d along s1
+        q0 = dcm_to_quat(R.T)  # [S→B] rotation as q (scalar first) of [SB] = R^T
+        rec.static(base, rr.Transform3D(translation=p.hinge_point_B,
+                                        quaternion=rr.Quaternion(xyzw=q0[[1, 2, 3, 0]])))
+        rec.static(f"{base}/flex/plate", rr.Boxes3D(centers=[[p.cm_distance, 0, 0]], half_sizes=[half],
+                                                    colors=[(40, 60, 160)], fill_mode="solid"))
+        # the true hinge angle: a right-handed rotation about s2 (the hinge frame's y axis)
+        qf = _quat_about(np.array([0.0, 1.0, 0.0]), s["panel_angle"][:, j])
+        rec.rec.send_columns(f"{base}/flex", indexes=[T_col], columns=rr.Transform3D.columns(quaternion=qf))
+
+
+def _signals(rec: Recording, out: RunOutput, params: SatelliteParams, s: dict, t: np.ndarray) -> float | None:
+    """Every time series; returns the ideal torque limit (None with wheels)."""
+    cfg = out.extra["config"]
+    axes = "xyz"
+    pptc_run = "z" in s
+    deg = 180.0 / np.pi
+    for i, a in enumerate(axes):
+        rec.series(f"/att/err/{a}/e", t, s["e"][:, i] * deg, names=f"e_{a}")
+        rec.funnel(f"/att/err/{a}/funnel", t, s["rho"][:, i] * deg)
+    rec.series("/att/pointing_deg", t, s["pointing_error_deg"], names="pointing error [deg]")
+    rec.series("/att/pointing/log10_error", t, np.log10(np.maximum(s["pointing_error_deg"], 1e-9)),
+               names="log10(pointing error / deg)")
+    rec.series("/att/pointing/log10_target", t, np.full_like(t, np.log10(cfg.precision_deg)),
+               names="log10(precision target)", colors=[(150, 150, 150)], width=1.0)
+    lim = float(max(params.actuator.torque_limit)) if not params.wheels else None
+    rec.series("/act/torque/applied", t, s["torque_B"], names=["tau_x", "tau_y", "tau_z"])
+    if lim is not None:
+        rec.series("/act/torque/limits", t, np.column_stack([np.full_like(t, lim), np.full_like(t, -lim)]),
+                   names=["+limit", "-limit"], colors=[(150, 150, 150)] * 2, width=1.0)
+    rec.series("/att/omega/body", t, s["omega_BN_B"] * deg, names=["wx", "wy", "wz"])
+    rec.series("/att/omega/reference", t, s["omega_RN_B"] * deg, names=["wr_x", "wr_y", "wr_z"],
+               colors=[(255, 160, 160), (160, 255, 160), (160, 160, 255)], width=1.0)
+    rec.series("/flex/panel_angle", t, s["panel_angle"], names=[p.name for p in params.panels])
+    if params.wheels:
+        rec.series("/act/wheels/speed", t, s["wheel_speed"], names=[w.name for w in params.wheels])
+        w_lim = np.array([w.speed_limit for w in params.wheels])
+        hit = np.flatnonzero(np.any(np.abs(s["wheel_speed"]) >= 0.999 * w_lim, axis=1))
+        if hit.size:
+            rec.event(t[hit[0]], "wheel speed saturation", "warn")
+    if pptc_run:  # the chain controllers' signals (each logs its own)
+        rec.series("/ctrl/z/z1", t, s["z"][:, :, 0], names=["z1_x", "z1_y", "z1_z"])
+        rec.series("/ctrl/z/z2", t, s["z"][:, :, 1], names=["z2_x", "z2_y", "z2_z"])
+        rec.series("/ctrl/omega/w1", t, s["omega"][:, :, 0], names=["w1_x", "w1_y", "w1_z"])
+        rec.series("/ctrl/u/u", t, s["u"], names=["u_x", "u_y", "u_z"])
+        if "sigma1" in s:
+            rec.series("/ctrl/gains/sigma", t, np.column_stack([s["sigma1"], s["sigma2"]]),
+                       names=["sigma1", "sigma2"])
+        for k in range(2):
+            rec.series(f"/ctrl/estimates/theta_hat{k + 1}", t, s["theta_hat"][:, :, k],
+                       names=[f"theta_hat{k + 1}_{a}" for a in axes])
+        if "gamma_hat" in s:
+            rec.series("/ctrl/estimates/gamma_hat1", t, s["gamma_hat"][:, :, 0],
+                       names=[f"gamma_hat1_{a}" for a in axes])
+        rec.series("/ctrl/estimates/r", t, s["r"], names=[f"r_{a}" for a in axes])
+    return lim
+
+
+def _events(rec: Recording, out: RunOutput, s: dict, t: np.ndarray, lim: float | None) -> None:
+    """T reached, a low funnel margin, saturation, the end of the run and its status."""
+    cfg = out.extra["config"]
+    T = cfg.controller.T
+    if t[-1] >= T:
+        rec.event(T, f"prescribed time T = {T:g} s reached: pointing error "
+                     f"{out.metrics.get('pointing_error_at_T_deg')} deg")
+    margin = 1.0 - np.abs(s["e"]) / s["rho"]
+    low = np.flatnonzero(np.min(margin, axis=1) < 0.05)
+    if low.size:
+        rec.event(t[low[0]], f"funnel margin below 5 % ({np.min(margin[low[0]]):.3f})", "warn")
+    sat = np.flatnonzero(np.any(np.abs(s["torque_cmd_B"]) > lim, axis=1)) if lim is not None else np.zeros(0)
+    if sat.size:
+        rec.event(t[sat[0]], f"torque saturation: |tau_cmd| > {lim:g} N m ({sat.size} control steps)", "warn")
+    level = {Status.COMPLETED: "info", Status.TARGET_MISSED: "warn"}.get(out.status, "error")
+    if out.status == Status.FUNNEL_BREACHED:
+        rec.event(t[-1], f"funnel breached: {out.message}", "error")
+    if out.status == Status.NON_FINITE:
+        rec.event(t[-1], f"non-finite state: {out.message}", "error")
+    rec.event(t[-1], f"run finished: status {out.status} ({out.message})", level)
