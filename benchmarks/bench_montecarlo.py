@@ -1,88 +1,103 @@
-"""Monte Carlo throughput (run by hand: ``python benchmarks/bench_montecarlo.py``).
+"""Monte Carlo throughput (run by hand: ``.venv/bin/python benchmarks/bench_montecarlo.py``), measured in one run.
 
-Measured in one run, on dispersed spacecraft of the default campaign (inertia ±20 %, products 5 %,
-panels ±30 %), RK4 at 1 ms:
-
-1. bare physics: ``SatelliteBatch.step(n)`` of B satellites, no controller (µs per satellite-step);
-2. closed loop one at a time: ``run_attitude_batch`` with one satellite, proposed controller at 1 ms;
-3. batch path: the same with B satellites in one model and one controller of 3B chains;
-
-then the speed-up ratios, and (4) the campaign throughput of the default slew (60 s, 10 ms control)
-with ``run_sample_batch``: seconds per sample and the projected time of 1000 samples.
-
-Sections 1-3 use a short maneuver (1° in 4 s, T = 5 s, 6 s simulated) so that the loop cost per step
-is measured without hours of simulation; the cost per step does not depend on the maneuver.
+1. Batch at 1 ms control, N satellites (``--batch``, default 200) of the default campaign's dispersed
+   spacecraft: bare physics (``mj_step`` of the batch model, no controller) against the closed loop
+   (``scenarios.campaign.batch.run_sample_batch``, metrics only), µs per satellite-physics-step and the ratio.
+   A short maneuver (1° in 4 s, T = 5 s, 6 s simulated) keeps this section short; the cost per step does not
+   depend on the maneuver.
+2. A campaign at Basilisk's fidelity (RK4 1 ms physics, 1 ms control, 100 s slews): ``--fidelity-samples``
+   samples (default 20) on ``--workers`` processes (default 2, this machine's cores), seconds per sample and
+   samples per Basilisk run (``--basilisk-s``: Basilisk's whole-process time of one 100 s slew, default the
+   issue's 3.8 s; ``benchmarks/bench_slew.py`` measures it).
+3. The default campaign (``pptc montecarlo slew``: 60 s slews, 10 ms control) on one worker, ``--samples``
+   samples (default 1000; 0 skips it): its wall time against the bare physics of its satellite-steps.
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
+from pathlib import Path
 
+import mujoco
 import numpy as np
-from scenarios.montecarlo import draw_sample, nominal_spacecraft, resolve_campaign, run_sample_batch
-from scenarios.slew import run_attitude_batch
 
 from sat_model import PhysicsOptions, SatelliteBatch
-from scenarios.registry import RunContext
+from scenarios.campaign import draw_sample, nominal_spacecraft, resolve_campaign, run_campaign, run_sample_batch
 
 SHORT = ["scenario.t_final=6.0", "scenario.controller.T=5.0", "scenario.reference.duration=4.0",
          "scenario.reference.angle_deg=1.0", "scenario.control.period=0.001"]
+FIDELITY = ["scenario.t_final=100.0", "scenario.control.period=0.001"]
 
 
-def closed_loop_us(campaign, samples) -> tuple[float, list[str]]:
-    """Wall µs per satellite-physics-step of run_attitude_batch on these samples, and their statuses."""
-    cfg = campaign.scenario
+def bare_us(campaign, n: int, steps: int = 2000) -> float:
+    """µs per satellite-step of mj_step on the batch model of the campaign's first n samples (best of 3)."""
+    nominal = nominal_spacecraft(campaign.scenario)
+    params = [draw_sample(campaign, i, nominal).params for i in range(n)]
+    b = SatelliteBatch(params, options=PhysicsOptions("RK4", campaign.scenario.physics.timestep), spacing=0.0)
+    b.reset(omega_BN_B=np.random.default_rng(0).normal(0.0, 0.01, (n, 3)))
+    best = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        mujoco.mj_step(b.model, b.data, steps)
+        best = min(best, time.perf_counter() - t0)
+    return 1e6 * best / (steps * n)
+
+
+def section_batch(n: int) -> None:
+    c = resolve_campaign("slew", None, SHORT, n, None)
+    run_sample_batch(c, [0, 1])  # load the machine code
+    bare = bare_us(c, n)
     t0 = time.perf_counter()
-    outs = run_attitude_batch(cfg, [s.params for s in samples], np.array([s.inertia_scale for s in samples]),
-                              RunContext())
+    rows = run_sample_batch(c, range(n))
     wall = time.perf_counter() - t0
-    steps = round(cfg.t_final / cfg.physics.timestep)
-    return 1e6 * wall / (len(samples) * steps), [o.status for o in outs]
+    steps = round(c.scenario.t_final / c.scenario.physics.timestep)
+    loop = 1e6 * wall / (steps * n)
+    passed = sum(r["pass"] for r in rows)
+    print(f"1. batch of {n}, 1 ms control: bare physics {bare:.2f} us/satellite-step, closed loop {loop:.2f}: "
+          f"{loop / bare:.2f}x bare physics (target <= 1.5x); {passed}/{n} passed")
+
+
+def section_fidelity(samples: int, workers: int, basilisk_s: float) -> None:
+    c = resolve_campaign("slew", None, FIDELITY, samples, None)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        s = run_campaign("slew", c, Path(tmp) / "c", workers=workers, batch=max(1, samples // workers))
+        wall = time.perf_counter() - t0
+    per = wall / samples
+    print(f"2. {samples} samples of 100 s at 1 ms control and RK4 1 ms on {workers} workers: {wall:.1f} s, "
+          f"{per:.3f} s per sample = {basilisk_s / per:.1f} samples per Basilisk run of {basilisk_s:g} s "
+          f"(target >= 10); pass {s['pass_rate']['count']}/{s['pass_rate']['of']}")
+
+
+def section_default(samples: int) -> None:
+    c = resolve_campaign("slew", None, [], samples, None)
+    bare = bare_us(c, 50)  # the default batch
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        s = run_campaign("slew", c, Path(tmp) / "c")
+        wall = time.perf_counter() - t0
+    steps = samples * round(c.scenario.t_final / c.scenario.physics.timestep)
+    physics = bare * 1e-6 * steps
+    print(f"3. default campaign, {samples} samples on one worker: {wall:.1f} s; the bare physics of its "
+          f"{steps:.3g} satellite-steps {physics:.1f} s: {wall / physics:.2f}x (target <= 1.2x); pass "
+          f"{s['pass_rate']['count']}/{s['pass_rate']['of']}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--batch", type=int, default=200, help="satellites in the batch (sections 1 and 3)")
-    ap.add_argument("--campaign-batch", type=int, default=50, help="samples of the default slew (section 4; 0: skip)")
-    args = ap.parse_args()
-
-    campaign = resolve_campaign("slew", None, SHORT, None, None)
-    nominal = nominal_spacecraft(campaign.scenario)
-    samples = [draw_sample(campaign, i, nominal) for i in range(args.batch)]
-    cfg = campaign.scenario
-    print(f"RK4, physics {1e3 * cfg.physics.timestep:g} ms, control {1e3 * cfg.control.period:g} ms, "
-          f"{cfg.t_final:g} s simulated, batch of {args.batch}")
-
-    batch = SatelliteBatch([s.params for s in samples], options=PhysicsOptions("RK4", cfg.physics.timestep))
-    batch.reset(omega_BN_B=np.random.default_rng(0).normal(0.0, 0.01, (args.batch, 3)))
-    batch.set_torque(np.tile([1.0, 2.0, 5.0], (args.batch, 1)))
-    n = 2000
-    t0 = time.perf_counter()
-    batch.step(n)
-    bare = 1e6 * (time.perf_counter() - t0) / (n * args.batch)
-    print(f"  bare physics, {args.batch} satellites, step(n)        {bare:8.2f} us/satellite-step")
-
-    one, st1 = closed_loop_us(campaign, samples[:1])
-    print(f"  closed loop, one at a time                    {one:8.2f} us/satellite-step  ({st1[0]})")
-    many, stn = closed_loop_us(campaign, samples)
-    counts = {st: stn.count(st) for st in sorted(set(stn))}
-    print(f"  closed loop, batch of {args.batch:<5}                   {many:8.2f} us/satellite-step  {counts}")
-    print(f"  batch / bare physics = {many / bare:.2f}x   one at a time / batch = {one / many:.1f}x   "
-          f"one at a time / bare physics = {one / bare:.1f}x")
-
-    if args.campaign_batch:
-        default = resolve_campaign("slew", None, [], None, None)
-        t0 = time.perf_counter()
-        rows = run_sample_batch(default, range(args.campaign_batch))
-        wall = time.perf_counter() - t0
-        per = wall / args.campaign_batch
-        steps = round(default.scenario.t_final / default.scenario.physics.timestep)
-        passed = sum(r["pass"] for r in rows)
-        print(f"default slew campaign ({default.scenario.t_final:g} s, control "
-              f"{1e3 * default.scenario.control.period:g} ms), batch of {args.campaign_batch}: {per:.3f} s/sample = "
-              f"{1e6 * per / steps:.2f} us/satellite-step; 1000 samples = {1000 * per / 60:.1f} min on one core "
-              f"({passed}/{len(rows)} passed)")
+    ap.add_argument("--batch", type=int, default=200)
+    ap.add_argument("--fidelity-samples", type=int, default=20)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--basilisk-s", type=float, default=3.8)
+    ap.add_argument("--samples", type=int, default=1000)
+    a = ap.parse_args()
+    section_batch(a.batch)
+    if a.fidelity_samples:
+        section_fidelity(a.fidelity_samples, a.workers, a.basilisk_s)
+    if a.samples:
+        section_default(a.samples)
 
 
 if __name__ == "__main__":
