@@ -2,7 +2,8 @@
 
 Run it with the interpreter of the Basilisk venv (the project's own venv has no Basilisk)::
 
-    /work/bsk-venv/bin/python benchmarks/basilisk_slew.py [--t-final 100] [--period 0.001]
+    python -m venv bsk-venv && bsk-venv/bin/pip install bsk    # once, apart from the project's venv
+    bsk-venv/bin/python benchmarks/basilisk_slew.py [--t-final 100] [--period 0.001]
 
 It imports only Basilisk and numpy (nothing from pptc, sat_model or scenarios), so another
 benchmark can run it as a subprocess. The last line it prints is::
