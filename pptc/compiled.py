@@ -38,30 +38,22 @@ An instance binding anything that cannot be identified this way (a numba functio
 # ruff: noqa: F821
 from __future__ import annotations
 
-import hashlib
-import inspect
-import math
-import os
-import types
-
 import numpy as np
 from numba import njit
 from numba.extending import is_jitted
-from scipy import integrate
 
 from pptc._law import law_into, row_sq_sums
+from pptc._templates import instantiate, sources_stamp
 from pptc.controller import PPTCController
 from pptc.functions import time_signal
 from pptc.reference import ConstantReference, FunctionReference
 
-__all__ = ["CHUNK_STEPS", "CompiledLoop", "KernelPlant", "RK45Dense", "compile_reason", "instantiate", "sources_stamp"]
+__all__ = ["CHUNK_STEPS", "CompiledLoop", "KernelPlant", "compile_reason", "instantiate", "sources_stamp"]
 
 # Accepted steps per call of the compiled RK45 stepper: control returns to Python between chunks for
 # progress reports and Ctrl-C (a chunk takes a few milliseconds).
 CHUNK_STEPS = 2000
 
-# Return codes of the compiled stepper.
-RUNNING, FINISHED, BREACHED, NONFINITE_RHS, NONFINITE_STATE, STEP_TOO_SMALL = range(6)
 
 
 # ------------------------------------------------------------------ what can be compiled
@@ -97,116 +89,6 @@ def compile_reason(plant, controller) -> str | None:
         if f is None or not is_jitted(f):
             return f"the plant has no numba @njit {name}"
     return _controller_reason(controller)
-
-
-# ------------------------------------------------------------------ instantiating templates
-_INSTANCES: dict = {}
-
-
-def _code_digest(code) -> str:
-    """A digest of a code object's content (nested code objects by content, not by address)."""
-    h = hashlib.sha1(code.co_code)
-    for c in code.co_consts:
-        h.update((_code_digest(c) if isinstance(c, types.CodeType) else repr(c)).encode())
-    h.update(repr((code.co_names, code.co_varnames, code.co_freevars)).encode())
-    return h.hexdigest()[:16]
-
-
-def _identity(value) -> str | None:
-    """A string that changes whenever ``value`` (a bound name of a template) could compile differently,
-    or None when that cannot be told (the instance is then compiled without a disk cache).
-
-    A user's numba function counts only if it was compiled with ``cache=True``: it then has numba's own
-    caching rules (its module globals are frozen when compiled; edits to functions it calls in other
-    files are not detected), and no weaker ones. Its identity is its module, name, code, defaults,
-    closure constants and its source file's size and time stamp.
-    """
-    if isinstance(value, bool | int | float | str) or value is None:
-        return repr(value)
-    if isinstance(value, tuple) and all(isinstance(v, bool | int | float) for v in value):
-        return repr(value)
-    if getattr(value, "_pptc_uncacheable", False):
-        return None
-    key = getattr(value, "_pptc_key", None)
-    if key is not None:
-        return key
-    if not is_jitted(value) or type(getattr(value, "_cache", None)).__name__ == "NullCache":
-        return None
-    fn = value.py_func
-    values = [c.cell_contents for c in fn.__closure__ or ()] + list(fn.__defaults__ or ())
-    values += [v for _, v in sorted((fn.__kwdefaults__ or {}).items())]
-    parts = [_identity(v) for v in values]
-    if any(p is None for p in parts):
-        return None
-    try:
-        path = inspect.getsourcefile(fn)
-        st = os.stat(path)
-    except (TypeError, OSError):
-        return None
-    code = fn.__code__  # the qualname alone is not unique (two lambdas in one function)
-    return (f"{fn.__module__}.{fn.__qualname__}:{code.co_firstlineno}:{_code_digest(code)}"
-            f"@{path}:{st.st_size}:{st.st_mtime_ns}({','.join(parts)})")
-
-
-def _stamp(path: str) -> str:
-    st = os.stat(path)
-    return f"{os.path.basename(path)}:{st.st_size}:{st.st_mtime_ns}"
-
-
-def _kernel_sources_stamp() -> str:
-    """Size and time stamp of the pptc files whose kernels the templates inline (numba checks only this file)."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    return ",".join(_stamp(os.path.join(here, name)) for name in ("_law.py", "_dsc_law.py", "functions.py"))
-
-
-_KERNEL_SOURCES = _kernel_sources_stamp()
-
-
-def sources_stamp(*modules) -> str:
-    """Size and time stamp of every ``.py`` file of these packages or modules (for :func:`instantiate`)."""
-    parts = []
-    for mod in modules:
-        path = getattr(mod, "__file__", None) or str(mod)
-        if os.path.basename(path) == "__init__.py":
-            folder = os.path.dirname(path)
-            parts += [_stamp(os.path.join(folder, f)) for f in sorted(os.listdir(folder)) if f.endswith(".py")]
-        else:
-            parts.append(_stamp(path))
-    return ",".join(parts)
-
-
-def instantiate(template, inline: bool = False, sources: str = "", **bound):
-    """``template`` compiled with its free names bound to ``bound``, disk-cached under a hashed name.
-
-    The name hashes what was bound, the time stamps of pptc's kernel files and ``sources`` (a
-    :func:`sources_stamp` of the files whose kernels the template inlines), so that editing the law, a
-    time function, a bound user function or one of those files makes a new instance instead of loading
-    a stale one (numba's own cache checks only the file of the function it caches).
-    """
-    idents = {name: _identity(v) for name, v in bound.items()}
-    cacheable = all(v is not None for v in idents.values())
-    if cacheable:
-        digest = hashlib.sha1(repr((_KERNEL_SOURCES, sources, sorted(idents.items()))).encode()).hexdigest()[:16]
-        memo_key = (template.__qualname__, digest)
-    else:  # the bound objects stay alive in the instance's globals, so their ids are not reused
-        memo_key = (template.__qualname__, sources, tuple((k, id(v)) for k, v in sorted(bound.items())))
-        digest = f"nocache{len(_INSTANCES)}"
-    inst = _INSTANCES.get(memo_key)
-    if inst is None:
-        glob = dict(template.__globals__)
-        glob.update(bound)
-        fn = types.FunctionType(template.__code__, glob, template.__name__, template.__defaults__)
-        fn.__qualname__ = f"{template.__qualname__}_{digest}"
-        fn.__module__ = template.__module__
-        inst = njit(cache=cacheable, inline="always" if inline else "never", error_model="numpy")(fn)
-        if cacheable:
-            inst._pptc_key = f"{template.__module__}.{fn.__qualname__}"
-        else:
-            inst._pptc_uncacheable = True
-        _INSTANCES[memo_key] = inst
-    return inst
-
-
 
 
 # ------------------------------------------------------------------ templates (free names are bound above)
@@ -339,167 +221,6 @@ def _max_ratio_t(t, y, kinds, P):
     return worst
 
 
-# Dormand–Prince 5(4), the tableau of scipy.integrate.RK45 (nodes C, stages A, weights B, error E, dense P).
-_C = np.array(integrate.RK45.C)
-_A = np.array(integrate.RK45.A)
-_B = np.array(integrate.RK45.B)
-_E = np.array(integrate.RK45.E)
-_P = np.array(integrate.RK45.P)
-_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp.rk
-_ERROR_EXPONENT = -1.0 / (integrate.RK45.error_estimator_order + 1)
-
-
-def _stages_t(t, h, y, K, y_stage, y_new, kinds, P, gains, scal, ws):
-    """Stages 1..6 of a Dormand–Prince step of LOOP from (t, y) with K[0] = f(t, y): K[s] and, at the last,
-    the 5th-order solution y_new (FSAL). Returns the first stage whose right-hand side is not finite (0: none)
-    and its time. The sums run in the order of scipy's (K[:s].T @ a) * h."""
-    n = y.size
-    n_stages = _B.size
-    for s in range(1, n_stages + 1):
-        if s < n_stages:  # stage s at t + c_s h
-            t_s = t + _C[s] * h
-            for j in range(n):
-                acc = 0.0
-                for q in range(s):
-                    acc += K[q, j] * _A[s, q]
-                y_stage[j] = y[j] + acc * h
-            LOOP(t_s, y_stage, kinds, P, gains, scal, ws, K[s])
-        else:  # the 5th-order solution and f there (FSAL)
-            t_s = t + h
-            for j in range(n):
-                acc = 0.0
-                for q in range(n_stages):
-                    acc += K[q, j] * _B[q]
-                y_new[j] = y[j] + h * acc
-            LOOP(t_s, y_new, kinds, P, gains, scal, ws, K[s])
-        total = 0.0
-        for j in range(n):
-            total += K[s, j]
-        if not math.isfinite(total) and not np.all(np.isfinite(K[s])):
-            return s, t_s
-    return 0, t + h
-
-
-@njit(cache=True, error_model="numpy")
-def _error_norm(K, h, y, y_new, rtol, atol):
-    """scipy's RMS norm of the embedded error estimate, scaled by atol + max(|y|, |y_new|)·rtol."""
-    n = y.size
-    sq = 0.0
-    for j in range(n):
-        acc = 0.0
-        for q in range(K.shape[0]):
-            acc += K[q, j] * _E[q]
-        sc = atol + max(abs(y[j]), abs(y_new[j])) * rtol
-        v = acc * h / sc
-        sq += v * v
-    return math.sqrt(sq) / math.sqrt(n)
-
-
-@njit(cache=True, error_model="numpy")
-def _fill_outputs(t_eval, i_next, t, t_old, h, y, y_old, K, Q, Y_out):
-    """The output times t_eval[i_next:] the step (t_old, t] passed: the step end itself or the quartic dense
-    output; returns the next output index."""
-    if i_next < t_eval.size and t_eval[i_next] <= t:
-        _dense(K, Q)
-        while i_next < t_eval.size and t_eval[i_next] <= t:
-            if t_eval[i_next] == t:
-                Y_out[i_next] = y
-            else:
-                x = (t_eval[i_next] - t_old) / h
-                for j in range(y.size):
-                    acc = 0.0
-                    p = x
-                    for c in range(Q.shape[1]):
-                        acc += Q[j, c] * p
-                        p *= x
-                    Y_out[i_next, j] = y_old[j] + h * acc
-            i_next += 1
-    return i_next
-
-
-def _rk45_t(t, y0, f0, h_abs, t_bound, rtol, atol, max_step, t_eval, i_next, Y_out, max_steps, kinds, P, gains,
-            scal):
-    """Up to ``max_steps`` accepted RK45 steps of LOOP from (t, y0, f0 = LOOP(t, y0)), step control as scipy's RK45.
-
-    After each accepted step: a non-finite state stops (NONFINITE_STATE), |z₁| ≥ 1 stops (BREACHED),
-    else the output times t_eval[i_next:] passed are filled into Y_out (the step end itself, or the
-    quartic dense output). A non-finite right-hand side stops at once (NONFINITE_RHS, with it).
-    Returns (code, t, y, f, h_abs, i_next, n_rhs, t_old, y_old, Q, dy_bad); after NONFINITE_RHS, t is the
-    stage time and (t_old, y_old) the last accepted state. The sums run in the order of scipy's
-    (K[:s].T @ a) * h, so the steps match scipy's up to the rounding of its BLAS dot products.
-    """
-    n = y0.size
-    n_stages = _B.size
-    ws = WORKSPACE()
-    K = np.empty((n_stages + 1, n))
-    Q = np.zeros((n, _P.shape[1]))
-    y, y_old, y_new, y_stage = y0.copy(), y0.copy(), np.empty(n), np.empty(n)
-    f = f0.copy()
-    t_old = t
-    n_rhs = 0
-    for _ in range(max_steps):
-        if t >= t_bound:
-            return FINISHED, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, Q, f.copy()
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
-        h_abs = min(h_abs, max_step) if h_abs > max_step else max(h_abs, min_step)
-        rejected = False
-        while True:
-            if h_abs < min_step:
-                return STEP_TOO_SMALL, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, Q, f.copy()
-            t_new = t + h_abs
-            if t_new - t_bound > 0:
-                t_new = t_bound
-            h = t_new - t
-            h_abs = abs(h)
-            K[0] = f
-            bad, t_s = STAGES(t, h, y, K, y_stage, y_new, kinds, P, gains, scal, ws)
-            n_rhs += bad if bad else n_stages
-            if bad:
-                return NONFINITE_RHS, t_s, y, f.copy(), h_abs, i_next, n_rhs, t, y.copy(), Q, K[bad].copy()
-            error_norm = _error_norm(K, h, y, y_new, rtol, atol)
-            if error_norm < 1.0:
-                factor = _MAX_FACTOR if error_norm == 0.0 else min(_MAX_FACTOR,
-                                                                   _SAFETY * error_norm**_ERROR_EXPONENT)
-                h_abs *= min(1.0, factor) if rejected else factor
-                break
-            h_abs *= max(_MIN_FACTOR, _SAFETY * error_norm**_ERROR_EXPONENT)
-            rejected = True
-        t_old = t
-        y_old, y, y_new = y, y_new, y_old  # rotate the buffers: y_old keeps the step's start
-        t = t_new
-        f[:] = K[n_stages]  # FSAL: the next step's first stage (K stays this step's, for the dense output)
-        if not np.all(np.isfinite(y)):
-            return NONFINITE_STATE, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, _dense(K, Q), f.copy()
-        if RATIO(t, y, kinds, P) >= 1.0:
-            return BREACHED, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, _dense(K, Q), f.copy()
-        i_next = _fill_outputs(t_eval, i_next, t, t_old, h, y, y_old, K, Q, Y_out)
-    code = FINISHED if t >= t_bound else RUNNING
-    return code, t, y, f.copy(), h_abs, i_next, n_rhs, t_old, y_old, Q, f.copy()
-
-
-@njit(cache=True, error_model="numpy")
-def _dense(K, Q):
-    """Q = Kᵀ P, the coefficients of the quartic dense output (written into Q, returned)."""
-    for j in range(Q.shape[0]):
-        for c in range(Q.shape[1]):
-            acc = 0.0
-            for q in range(K.shape[0]):
-                acc += K[q, j] * _P[q, c]
-            Q[j, c] = acc
-    return Q
-
-
-class RK45Dense:
-    """The dense output of one compiled RK45 step (the same quartic as scipy's ``RkDenseOutput``)."""
-
-    def __init__(self, t_old: float, t: float, y_old: np.ndarray, Q: np.ndarray):
-        self.t_old, self.h, self.y_old, self.Q = t_old, t - t_old, y_old, Q
-
-    def __call__(self, t: float) -> np.ndarray:
-        x = (t - self.t_old) / self.h
-        return self.y_old + self.h * (self.Q @ np.cumprod(np.full(self.Q.shape[1], x)))
-
-
 class KernelPlant:
     """Base class of a plant given by its numba kernels: ``derivative`` and ``chain_state`` call them.
 
@@ -553,8 +274,10 @@ class CompiledLoop:
         self.rhs_kernel = instantiate(_rhs_t, LOOP=loop_k, WORKSPACE=ws_k)
         ratio_k = instantiate(_max_ratio_t, CHAIN_STATE=plant.chain_state_kernel, REF=ref_k,
                                N_PLANT=sizes["N_PLANT"])
-        stages_k = instantiate(_stages_t, inline=True, LOOP=loop_k)
-        self.rk45_kernel = instantiate(_rk45_t, STAGES=stages_k, WORKSPACE=ws_k, RATIO=ratio_k)
+        from pptc import _rk45  # scipy's tableau: imported only when a loop is compiled
+
+        stages_k = instantiate(_rk45.stages_t, inline=True, LOOP=loop_k)
+        self.rk45_kernel = instantiate(_rk45.rk45_t, STAGES=stages_k, WORKSPACE=ws_k, RATIO=ratio_k)
         self.signals_kernel = instantiate(_signals_t, CHAIN_STATE=plant.chain_state_kernel, CONTROLLER=ctrl_k,
                                            WORKSPACE=ws_k, N=n, **sizes)
         law = controller.law_arguments()

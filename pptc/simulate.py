@@ -27,19 +27,9 @@ from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 from numba.core.errors import NumbaError
-from scipy import integrate
 
 from pptc._validate import positive
-from pptc.compiled import (
-    BREACHED,
-    FINISHED,
-    NONFINITE_RHS,
-    NONFINITE_STATE,
-    RUNNING,
-    CompiledLoop,
-    RK45Dense,
-    compile_reason,
-)
+from pptc.compiled import CompiledLoop, compile_reason
 from pptc.status import Status
 
 __all__ = ["Adaptive", "ClosedLoop", "FixedStep", "Plant", "SimulationResult", "simulate"]
@@ -251,6 +241,8 @@ class ClosedLoop:
 
 def _rk_nodes(ode) -> np.ndarray | None:
     """The nodes c_j of an explicit scipy Runge–Kutta solver (RK23, RK45, DOP853), else None."""
+    from scipy import integrate
+
     nodes = getattr(type(ode), "C", None)
     if not isinstance(ode, integrate.RK23 | integrate.RK45 | integrate.DOP853) or nodes is None:
         return None
@@ -318,6 +310,10 @@ def _compiled_rk45(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states
     then taken in machine code with scipy's tableau and step control, and control returns here between
     chunks (progress, Ctrl-C) or when a step ends in a breach, a non-finite value or a failure.
     """
+    from scipy import integrate
+
+    from pptc._rk45 import BREACHED, FINISHED, NONFINITE_RHS, NONFINITE_STATE, RUNNING
+
     t_end = float(t_eval[-1])
     ode = integrate.RK45(loop.rhs, float(t_eval[0]), y0, t_end, rtol=solver.rtol, atol=solver.atol,
                          max_step=solver.max_step)
@@ -340,6 +336,8 @@ def _compiled_rk45(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states
                 return Status.COMPLETED, "", t_end
         elif code == BREACHED:
             last_good[:] = [t_old, y_old.copy()]
+            from pptc._rk45 import RK45Dense
+
             return _stop_at_breach(loop, RK45Dense(t_old, t, y_old, Q), t_old, t, t_eval, i_next, times, states)
         elif code == NONFINITE_RHS:
             last_good[:] = [t_old, y_old.copy()]
@@ -400,6 +398,8 @@ def _fixed_step(loop: ClosedLoop, solver: FixedStep, t_eval, y0, times, states, 
 
 def _scipy_steps(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states, last_good, progress):
     """A scipy ``OdeSolver`` stepped by hand: the breach located on each step's dense output."""
+    from scipy import integrate  # imported when an ODE is solved, not with pptc
+
     cls = getattr(integrate, solver.method)
     ode = cls(loop.rhs, float(t_eval[0]), y0, float(t_eval[-1]), rtol=solver.rtol, atol=solver.atol,
               max_step=solver.max_step)

@@ -13,7 +13,7 @@ import pytest
 from numba import njit
 
 import pptc
-from pptc import compiled
+from pptc import _templates, compiled
 from scenarios.paper.ex1 import output_grid
 from scenarios.paper.ex2 import (
     Example2Config,
@@ -184,7 +184,7 @@ def test_interrupt_between_chunks_keeps_the_samples(monkeypatch):
 
 
 def test_template_identity_tracks_what_is_bound():
-    a, b = compiled._identity(upsilon_bar(2.5)), compiled._identity(upsilon_bar(3.0))
+    a, b = _templates._identity(upsilon_bar(2.5)), _templates._identity(upsilon_bar(3.0))
     assert a is not None and b is not None and a != b  # closure constants are part of the name
     assert upsilon_bar(2.5) is upsilon_bar(2.5)
     arr = np.ones(3)
@@ -193,14 +193,14 @@ def test_template_identity_tracks_what_is_bound():
     def over_array(x):
         return x * arr[0]
 
-    assert compiled._identity(over_array) is None  # not hashable by value: compiled without a disk cache
+    assert _templates._identity(over_array) is None  # not hashable by value: compiled without a disk cache
 
     @njit
     def uncached(x):
         return x
 
     # numba does not cache it itself, so its globals and callees may change unseen: no disk cache either
-    assert compiled._identity(uncached) is None
+    assert _templates._identity(uncached) is None
 
     def make(a):
         @njit(cache=True)
@@ -209,21 +209,21 @@ def test_template_identity_tracks_what_is_bound():
 
         return with_default
 
-    assert compiled._identity(make(1.0)) != compiled._identity(make(100.0))  # defaults are part of it
+    assert _templates._identity(make(1.0)) != _templates._identity(make(100.0))  # defaults are part of it
     twins = (njit(cache=True)(lambda t: np.ones(1) * t), njit(cache=True)(lambda t: np.ones(1) * 2.0 * t))  # 1 qualname
-    assert compiled._identity(twins[0]) != compiled._identity(twins[1])
+    assert _templates._identity(twins[0]) != _templates._identity(twins[1])
     inst = compiled.instantiate(compiled._function_reference_t, Y_D=over_array, DY_D=over_array)
     assert inst._cache.__class__.__name__ == "NullCache"
-    assert compiled._identity(inst) is None  # and neither is anything that binds it
+    assert _templates._identity(inst) is None  # and neither is anything that binds it
     parent = compiled.instantiate(compiled._constant_reference_t, VALUES=(1.0,))
-    assert compiled._identity(parent) is not None
+    assert _templates._identity(parent) is not None
 
 
 def test_editing_a_kernel_file_names_a_new_instance(monkeypatch):
     """numba checks only the template's own file; the law and time functions live elsewhere, so their
     stamps are part of every instance's name (a stale instance would silently run an old law)."""
     first = compiled.instantiate(compiled._function_reference_t, Y_D=upsilon_bar(2.5), DY_D=upsilon_bar(2.5))
-    monkeypatch.setattr(compiled, "_KERNEL_SOURCES", compiled._KERNEL_SOURCES + " (edited)")
+    monkeypatch.setattr(_templates, "_KERNEL_SOURCES", _templates._KERNEL_SOURCES + " (edited)")
     second = compiled.instantiate(compiled._function_reference_t, Y_D=upsilon_bar(2.5), DY_D=upsilon_bar(2.5))
     assert first.py_func.__qualname__ != second.py_func.__qualname__
 

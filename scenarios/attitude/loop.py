@@ -36,7 +36,7 @@ import pptc
 import sat_model
 import scenarios.attitude
 from pptc import Status
-from pptc.compiled import instantiate, sources_stamp
+from pptc._templates import instantiate, sources_stamp
 from pptc.functions import time_signal
 from sat_model.actuators import applied_torque_into, apply_into, command_into
 from sat_model.attitude import quat_to_mrp
