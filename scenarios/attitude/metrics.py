@@ -167,8 +167,8 @@ ATTITUDE_HEADER = (
 def attitude_table(rows: dict[str, dict]) -> str:
     """One line per controller: the pointing, funnel, torque and panel metrics, with units in the header."""
 
-    def f(v, fmt):
-        return "-" if v is None else format(v, fmt)
+    def f(v, fmt):  # "-" for a metric the run did not reach, right-aligned in the column
+        return format("-", f">{fmt.split('.')[0]}") if v is None else format(v, fmt)
 
     names = " ".join(f"{n:<{w}}" if i == 0 else f"{n:>{w}}" for i, (n, _, w) in enumerate(ATTITUDE_HEADER))
     units = " ".join(f"{'':<{w}}" if i == 0 else f"{('[' + u + ']') if u else '':>{w}}"
@@ -178,7 +178,7 @@ def attitude_table(rows: dict[str, dict]) -> str:
         lines.append(
             f"{name:<14} {f(m['pointing_error_at_T_deg'], '10.3e')} {f(m['max_pointing_error_after_T_deg'], '10.3e')}"
             f" {f(m['time_below_1deg_s'], '7.2f')} {f(m['time_below_0p1deg_s'], '7.2f')}"
-            f" {f(m['time_below_0p01deg_s'], '7.2f')} {f(m['funnel_margin_min'], '7.3f')}"
+            f" {f(m['time_below_0p01deg_s'], '7.2f')} {f(m['funnel_margin_min'], '7.3g')}"
             f" {f(m['peak_torque_Nm'], '8.2f')} {m['torque_energy']:>10.4g} {m['torque_total_variation']:>9.4g}"
             f" {m['peak_panel_deflection_rad']:>9.2e} {f(m['residual_vibration_rad'], '9.2e')}"
         )
