@@ -3,7 +3,8 @@
 Run it with the interpreter of the Basilisk venv (the project's own venv has no Basilisk)::
 
     python -m venv bsk-venv && bsk-venv/bin/pip install bsk    # once, apart from the project's venv
-    bsk-venv/bin/python benchmarks/basilisk_slew.py [--t-final 100] [--period 0.001]
+    bsk-venv/bin/python benchmarks/basilisk_slew.py [--t-final 100] [--period 0.001] [--save PATH.npz]
+    bsk-venv/bin/python benchmarks/basilisk_slew.py --open-loop TX TY TZ TEND [--t-final 20] [--save PATH.npz]
 
 It imports only Basilisk and numpy (nothing from pptc, sat_model or scenarios), so another
 benchmark can run it as a subprocess. The last line it prints is::
@@ -32,7 +33,24 @@ What is modelled (the default spacecraft of scenarios/configs/default_spacecraft
   (``cmdTorqueInMsg``) and is held until the next FSW update. No actuator saturation is modelled
   (the default spacecraft's 40 N m per-axis limit is not applied here).
 * Recording: a recorder on ``scStateOutMsg`` in the FSW task, i.e. one attitude sample per control
-  step (t = 0, period, ..., t_final).
+  step (t = 0, period, ..., t_final). With ``--save`` there is also one on each panel's
+  ``hingedRigidBodyOutMsg`` (theta, thetaDot), at the same period (not there otherwise, so that the
+  timings stay those of the attitude loop alone).
+
+Options:
+
+* ``--save PATH.npz`` writes the recorded series with ``np.savez``: ``t`` (s, shape (N,)),
+  ``sigma_BN`` (N, 3), ``omega_BN_B`` (N, 3, rad/s, B frame), ``panel_angle`` (N, 2, rad; columns
+  panel_pos_y, panel_neg_y) and ``panel_rate`` (N, 2, rad/s). The panel angles are Basilisk's
+  theta, which with the frames above is already our hinge angle (same sign, docs/sat_model.md), so
+  no conversion is applied.
+* ``--open-loop TX TY TZ TEND`` replaces the flight software by a constant body torque
+  (TX, TY, TZ) N m about the hub origin (``extForceTorque.extTorquePntB_B``), applied from t = 0 to
+  TEND s and zero after. The simulation runs in two segments (to TEND, then to ``--t-final``), the
+  torque being zeroed in between, so the RK4 step ending at TEND still has the torque and the next
+  one has none. TEND must be a whole multiple of the 1 ms dynamics step. The FSW task then holds
+  only the recorders; ``final_error_deg`` is the principal angle of the last sigma_BN (from the
+  initial attitude, there being no target) and the JSON line also has ``"open_loop": [TX, TY, TZ, TEND]``.
 
 Timings: ``import_s`` covers the Basilisk imports, ``setup_s`` the building and
 InitializeSimulation, ``simulate_s`` ExecuteSimulation alone and ``process_s`` everything since the
@@ -124,7 +142,7 @@ def principal_angle_deg(sigma_a, sigma_b):
     return math.degrees(2.0 * math.atan2(float(np.linalg.norm(v)), abs(float(w))))
 
 
-def build(t_final, period):
+def build(t_final, period, open_loop=None, record_hinges=False):
     sim = SimulationBaseClass.SimBaseClass()
     proc = sim.CreateNewProcess("slewProcess")
     dyn_task, fsw_task = "dynTask", "fswTask"
@@ -154,6 +172,8 @@ def build(t_final, period):
 
     ext = extForceTorque.ExtForceTorque()
     ext.ModelTag = "controlTorque"
+    if open_loop is not None:
+        ext.extTorquePntB_B = [[float(open_loop[0])], [float(open_loop[1])], [float(open_loop[2])]]
     sc.addDynamicEffector(ext)
 
     # within the dynamics task: read the latest command first, then integrate up to the task time
@@ -162,64 +182,113 @@ def build(t_final, period):
         sim.AddModelToTask(dyn_task, panel, ModelPriority=200)
     sim.AddModelToTask(dyn_task, sc, ModelPriority=100)
 
-    # --- flight software: nav -> reference -> tracking error -> control ---
-    nav = simpleNav.SimpleNav()
-    nav.ModelTag = "simpleNav"  # no noise matrix set: perfect navigation
+    # --- flight software: nav -> reference -> tracking error -> control (closed loop only) ---
+    fsw_models = ()
+    if open_loop is None:
+        nav = simpleNav.SimpleNav()
+        nav.ModelTag = "simpleNav"  # no noise matrix set: perfect navigation
 
-    ref = inertial3D.inertial3D()
-    ref.ModelTag = "inertial3D"
-    ref.sigma_R0N = SIGMA_TARGET.tolist()
+        ref = inertial3D.inertial3D()
+        ref.ModelTag = "inertial3D"
+        ref.sigma_R0N = SIGMA_TARGET.tolist()
 
-    err = attTrackingError.attTrackingError()
-    err.ModelTag = "attTrackingError"
+        err = attTrackingError.attTrackingError()
+        err.ModelTag = "attTrackingError"
 
-    ctrl = mrpFeedback.mrpFeedback()
-    ctrl.ModelTag = "mrpFeedback"
-    ctrl.K = K_GAIN
-    ctrl.P = P_GAIN
-    ctrl.Ki = -1.0  # negative: integral feedback off
+        ctrl = mrpFeedback.mrpFeedback()
+        ctrl.ModelTag = "mrpFeedback"
+        ctrl.K = K_GAIN
+        ctrl.P = P_GAIN
+        ctrl.Ki = -1.0  # negative: integral feedback off
 
-    veh = messaging.VehicleConfigMsgPayload()
-    veh.ISCPntB_B = LOCKED_INERTIA.flatten().tolist()
-    veh_msg = messaging.VehicleConfigMsg().write(veh)
+        veh = messaging.VehicleConfigMsgPayload()
+        veh.ISCPntB_B = LOCKED_INERTIA.flatten().tolist()
+        veh_msg = messaging.VehicleConfigMsg().write(veh)
 
-    for prio, model in zip((400, 300, 200, 100), (nav, ref, err, ctrl), strict=True):
-        sim.AddModelToTask(fsw_task, model, ModelPriority=prio)
+        for prio, model in zip((400, 300, 200, 100), (nav, ref, err, ctrl), strict=True):
+            sim.AddModelToTask(fsw_task, model, ModelPriority=prio)
 
-    nav.scStateInMsg.subscribeTo(sc.scStateOutMsg)
-    err.attNavInMsg.subscribeTo(nav.attOutMsg)
-    err.attRefInMsg.subscribeTo(ref.attRefOutMsg)
-    ctrl.guidInMsg.subscribeTo(err.attGuidOutMsg)
-    ctrl.vehConfigInMsg.subscribeTo(veh_msg)
-    ext.cmdTorqueInMsg.subscribeTo(ctrl.cmdTorqueOutMsg)
+        nav.scStateInMsg.subscribeTo(sc.scStateOutMsg)
+        err.attNavInMsg.subscribeTo(nav.attOutMsg)
+        err.attRefInMsg.subscribeTo(ref.attRefOutMsg)
+        ctrl.guidInMsg.subscribeTo(err.attGuidOutMsg)
+        ctrl.vehConfigInMsg.subscribeTo(veh_msg)
+        ext.cmdTorqueInMsg.subscribeTo(ctrl.cmdTorqueOutMsg)
+        fsw_models = (nav, ref, err, ctrl, veh, veh_msg)
 
-    # one attitude sample per control step
+    # one attitude sample per control step (and, for --save only, one hinge sample per panel)
     rec = sc.scStateOutMsg.recorder(macros.sec2nano(period))
     sim.AddModelToTask(fsw_task, rec, ModelPriority=0)
+    hinge_recs = []
+    if record_hinges:
+        hinge_recs = [panel.hingedRigidBodyOutMsg.recorder(macros.sec2nano(period)) for panel in panels]
+    for hrec in hinge_recs:
+        sim.AddModelToTask(fsw_task, hrec, ModelPriority=0)
 
     sim.InitializeSimulation()
     sim.ConfigureStopTime(macros.sec2nano(t_final))
     # keep Python references to everything the C++ side points at
-    keep = (sc, integrator, panels, ext, nav, ref, err, ctrl, veh, veh_msg)
-    return sim, rec, keep
+    keep = (sc, integrator, panels, ext, fsw_models, hinge_recs)
+    return sim, rec, hinge_recs, ext, keep
+
+
+def execute(sim, ext, t_final, open_loop):
+    """Run to t_final; open loop: to TEND with the torque, zero it, then on to t_final."""
+    if open_loop is not None and 0.0 < open_loop[3] < t_final:
+        sim.ConfigureStopTime(macros.sec2nano(open_loop[3]))
+        sim.ExecuteSimulation()
+        ext.extTorquePntB_B = [[0.0], [0.0], [0.0]]
+        sim.ConfigureStopTime(macros.sec2nano(t_final))
+    sim.ExecuteSimulation()
+
+
+def save_series(path, rec, hinge_recs):
+    """The recorded series (one row per control step) into an npz; panel angles in our convention."""
+    t = np.asarray(rec.times(), dtype=float) * macros.NANO2SEC
+    panel_angle = np.column_stack([np.asarray(h.theta, dtype=float) for h in hinge_recs])
+    panel_rate = np.column_stack([np.asarray(h.thetaDot, dtype=float) for h in hinge_recs])
+    np.savez(
+        path,
+        t=t,
+        sigma_BN=np.asarray(rec.sigma_BN, dtype=float),
+        omega_BN_B=np.asarray(rec.omega_BN_B, dtype=float),
+        panel_angle=panel_angle,
+        panel_rate=panel_rate,
+    )
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--t-final", type=float, default=100.0, help="simulated time, s (default 100)")
     parser.add_argument("--period", type=float, default=0.001, help="FSW task period, s (default 0.001)")
+    parser.add_argument("--save", metavar="PATH.npz", help="save t, sigma_BN, omega_BN_B, panel_angle (np.savez)")
+    parser.add_argument(
+        "--open-loop",
+        nargs=4,
+        type=float,
+        metavar=("TX", "TY", "TZ", "TEND"),
+        help="no FSW: constant body torque (TX, TY, TZ) N m from t = 0 to TEND s, zero after",
+    )
     args = parser.parse_args(argv)
     if args.period < DYN_STEP or abs(args.period / DYN_STEP - round(args.period / DYN_STEP)) > 1e-9:
         parser.error(f"--period must be a whole multiple of the {DYN_STEP} s dynamics step")
+    open_loop = args.open_loop
+    if open_loop is not None:
+        t_end = open_loop[3]
+        if t_end < 0.0 or abs(t_end / DYN_STEP - round(t_end / DYN_STEP)) > 1e-9:
+            parser.error(f"--open-loop TEND must be >= 0 and a whole multiple of the {DYN_STEP} s dynamics step")
 
     t0 = time.perf_counter()
-    sim, rec, keep = build(args.t_final, args.period)
+    sim, rec, hinge_recs, ext, keep = build(args.t_final, args.period, open_loop, record_hinges=bool(args.save))
     t1 = time.perf_counter()
-    sim.ExecuteSimulation()
+    execute(sim, ext, args.t_final, open_loop)
     t2 = time.perf_counter()
 
     sigma = np.asarray(rec.sigma_BN)
-    final_error = principal_angle_deg(sigma[-1], SIGMA_TARGET)
+    target = SIGMA_TARGET if open_loop is None else np.zeros(3)
+    final_error = principal_angle_deg(sigma[-1], target)
+    if args.save:
+        save_series(args.save, rec, hinge_recs)
     del keep
 
     result = {
@@ -232,6 +301,8 @@ def main(argv=None):
         "final_error_deg": final_error,
         "samples": int(sigma.shape[0]),
     }
+    if open_loop is not None:
+        result["open_loop"] = [float(x) for x in open_loop]
     print("BASILISK_JSON " + json.dumps(result), flush=True)
 
 

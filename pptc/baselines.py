@@ -85,10 +85,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from pptc._dsc_law import A_SQ, ETA, G_LOWER, IOTA, N_GAIN_ROWS, SIGMA, TAU, K, dsc_law_into
-from pptc._law import row_sq_sums
 from pptc._validate import per_step, positive
 from pptc.chain import StrictFeedbackChain
-from pptc.controller import ControllerSignals, StateLayout, check_chain_inputs, check_controller_args
+from pptc.controller import (
+    ControllerSignals,
+    StateLayout,
+    check_chain_inputs,
+    check_controller_args,
+    evaluation_inputs,
+    known_functions,
+)
 from pptc.functions import TimeFunction
 from pptc.reference import Reference
 
@@ -249,26 +255,12 @@ class AdaptiveDSC:
         """The chain's known functions here (user callables, vectorised over the m chains), the law itself in the
         compiled kernel :func:`pptc._dsc_law.dsc_law_into` (its only implementation)."""
         m, n = self.m, self.n
-        chain, d = self.chain, self.design
-        x = np.ascontiguousarray(x, dtype=float)
-        if x.shape != (m, n):
-            raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x.shape}")
-        if state.shape != (self.layout.size,):
-            raise ValueError(f"controller state must have shape ({self.layout.size},), got {state.shape}")
-        if not initialise and not (state.flags.writeable and state.flags.c_contiguous and state.dtype == float):
-            state = np.array(state, dtype=float)  # the kernel is compiled for writeable float arrays
+        d = self.design
+        x, state = evaluation_inputs(self.layout, m, n, state, x, initialise)
         _, _, _, r_blk = self.layout.unpack(state)
         r_arr = r_blk[:, 0] if r_blk.shape[1] else self._no_r
         y_d, dy_d = self.reference.evaluate(t)
-        phi_sq = np.empty((m, n))
-        psi = np.empty((m, n))
-        for i in range(n):
-            xbar = x[:, : i + 1]
-            phi = np.ascontiguousarray(chain.regressors[i](xbar, t), dtype=float)
-            row_sq_sums(phi, phi_sq, i)  # φ_iᵀφ_i
-            psi[:, i] = chain.psi_state[i](xbar, r_arr, t) + chain.psi_dynamic[i](xbar, r_arr, t)  # ψ̂_i1 + ψ̂_i2
-        ds = chain.dynamic_signal
-        upsilon = np.asarray(ds.upsilon_bar(x[:, 0]), dtype=float) if ds is not None else self._zeros
+        phi_sq, psi, upsilon = known_functions(self.chain, x, r_arr, t, self._zeros)
         funnel = d.funnel
         if funnel is not None:
             rho, drho = float(funnel.value(t)), float(funnel.derivative(t))

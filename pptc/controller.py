@@ -291,6 +291,38 @@ def check_chain_inputs(chain: StrictFeedbackChain, reference: Reference, m: int,
     return x0, y_d
 
 
+def evaluation_inputs(layout: StateLayout, m: int, n: int, state: np.ndarray, x, initialise: bool):
+    """(x, state) as the compiled laws take them: x a C-contiguous (m, n) float array and the state a writeable
+    C-contiguous float vector of the layout's size (a copy when it is not one, except when initialising,
+    where the kernel writes α^c(0) into the caller's state); a ValueError names a wrong shape."""
+    x = np.ascontiguousarray(x, dtype=float)
+    if x.shape != (m, n):
+        raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x.shape}")
+    if state.shape != (layout.size,):
+        raise ValueError(f"controller state must have shape ({layout.size},), got {state.shape}")
+    if not initialise and not (state.flags.writeable and state.flags.c_contiguous and state.dtype == float):
+        state = np.array(state, dtype=float)  # the kernels are compiled for writeable float arrays
+    return x, state
+
+
+def known_functions(chain: StrictFeedbackChain, x: np.ndarray, r: np.ndarray, t: float,
+                    no_upsilon: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The chain's known functions at (x, r, t), as every compiled law takes them: φ_iᵀφ_i (m, n) of the unscaled
+    regressors, summed as the compiled engine sums them; ψ̂_i1 + ψ̂_i2 (m, n); Ῡ(x₁) (m,) (``no_upsilon``
+    without a dynamic signal, not read)."""
+    m, n = x.shape
+    phi_sq = np.empty((m, n))
+    psi = np.empty((m, n))
+    for i in range(n):
+        xbar = x[:, : i + 1]
+        phi = np.ascontiguousarray(chain.regressors[i](xbar, t), dtype=float)
+        row_sq_sums(phi, phi_sq, i)  # φ_iᵀφ_i
+        psi[:, i] = chain.psi_state[i](xbar, r, t) + chain.psi_dynamic[i](xbar, r, t)  # ψ̂_i1 + ψ̂_i2
+    ds = chain.dynamic_signal
+    upsilon = np.asarray(ds.upsilon_bar(x[:, 0]), dtype=float) if ds is not None else no_upsilon
+    return phi_sq, psi, upsilon
+
+
 def sampled_step(controller, t: float, state: np.ndarray, x: np.ndarray, dt: float):
     """Exponential-Euler step over [t, t + dt] of any controller whose signals carry ``decay``.
 
@@ -488,26 +520,10 @@ class PPTCController:
     def _evaluate(self, t: float, state: np.ndarray, x: np.ndarray, initialise: bool) -> ControllerSignals:
         """The law of Section 3.2: the chain's known functions here (user callables, vectorised over the m
         chains), the law itself in the compiled kernel :func:`pptc._law.law_into` (its only implementation)."""
-        m, n = self.m, self.n
-        chain = self.chain
         rho_p, drho_p, sigma1, sigma2, eps, y_d, dy_d = self._time_signals(t)
-        x = np.ascontiguousarray(x, dtype=float)
-        if x.shape != (m, n):
-            raise ValueError(f"chain states must have shape (n_chains, order) = {(m, n)}, got {x.shape}")
-        if state.shape != (self.layout.size,):
-            raise ValueError(f"controller state must have shape ({self.layout.size},), got {state.shape}")
-        if not initialise and not (state.flags.writeable and state.flags.c_contiguous and state.dtype == float):
-            state = np.array(state, dtype=float)  # the kernel is compiled for writeable float arrays
+        x, state = evaluation_inputs(self.layout, self.m, self.n, state, x, initialise)
         r_arr = state[self._r_slice] if self._n_r else self._no_r
-        phi_sq = np.empty((m, n))
-        psi = np.empty((m, n))
-        for i in range(n):
-            xbar = x[:, : i + 1]
-            phi = np.ascontiguousarray(chain.regressors[i](xbar, t), dtype=float)
-            row_sq_sums(phi, phi_sq, i)  # φ_iᵀφ_i (unscaled; the law applies s²), as the compiled engine sums it
-            psi[:, i] = chain.psi_state[i](xbar, r_arr, t) + chain.psi_dynamic[i](xbar, r_arr, t)  # ψ̂_i1 + ψ̂_i2
-        ds = chain.dynamic_signal
-        upsilon = np.asarray(ds.upsilon_bar(x[:, 0]), dtype=float) if ds is not None else self._zeros
+        phi_sq, psi, upsilon = known_functions(self.chain, x, r_arr, t, self._zeros)
         u, deriv, decay, e, z, omega, alpha, varphi, lam = law(
             rho_p, drho_p, sigma1, sigma2, eps, x, np.array(y_d, dtype=float), np.array(dy_d, dtype=float), state,
             phi_sq, psi, upsilon, self._gains, self.scale, self._n_r, self._c_bar, self._d, initialise)

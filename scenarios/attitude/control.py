@@ -222,7 +222,26 @@ _PPTC_SIGNALS = (("z", (3, 2)), ("omega", (3, 1)), ("theta_hat", (3, 2)), ("gamm
                  ("u", (3,)), ("sigma1", ()), ("sigma2", ()))
 
 
-class PPTCAttitude(_Nominal):
+class _ChainController(_Nominal):
+    """A law of pptc (``law_type``: the proposed controller or a baseline) on the three attitude chains of N
+    satellites, which regulates the error itself (y_d = 0 on every axis)."""
+
+    def __init__(self, law_type, design, chain: AttitudeChain, J0, wheel_axes_B, wheel_spin_inertia):
+        super().__init__(J0, wheel_axes_B, wheel_spin_inertia)
+        if not isinstance(chain, AttitudeChain):
+            raise TypeError(f"chain must be an AttitudeChain, got {chain!r}")
+        self.design, self.chain = design, chain
+        m = 3 * self.n_sat
+        self.law = law_type(chain.strict_feedback(), design, pptc.ConstantReference((0.0,) * m), n_chains=m)
+        self.funnel = getattr(design, "funnel", None)
+        self.state_layout = self.law.layout
+
+    def reset(self, t0: float, est: Estimate, ref: AttitudeReference) -> np.ndarray:
+        """α^c(0) = α(0), the estimates and r at 0 (raises ValueError when |e(0)| ≥ ρ(0) for a law with a funnel)."""
+        return self.law.initial_state(t0, chain_states(est, ref))
+
+
+class PPTCAttitude(_ChainController):
     """The proposed controller (:class:`pptc.PPTCController`) on the three attitude chains of N satellites.
 
     The chains of satellite k are rows 3k, 3k+1, 3k+2 of the controller (m = 3N), which regulates
@@ -235,22 +254,10 @@ class PPTCAttitude(_Nominal):
 
     def __init__(self, design: pptc.PPTCDesign, chain: AttitudeChain, J0: np.ndarray,
                  wheel_axes_B=None, wheel_spin_inertia=None):
-        super().__init__(J0, wheel_axes_B, wheel_spin_inertia)
-        if not isinstance(chain, AttitudeChain):
-            raise TypeError(f"chain must be an AttitudeChain, got {chain!r}")
-        self.design, self.chain = design, chain
-        m = 3 * self.n_sat
-        self.law = pptc.PPTCController(chain.strict_feedback(), design, pptc.ConstantReference((0.0,) * m),
-                                       n_chains=m)
-        self.funnel = design.funnel
-        self.state_layout = self.law.layout
+        super().__init__(pptc.PPTCController, design, chain, J0, wheel_axes_B, wheel_spin_inertia)
         self.signals = pptc.StateLayout(fields=_PPTC_SIGNALS)
         la = self.law.law_arguments()
         self.design_vector = _design_vector(la.kinds, la.specs, la.gains, chain.scalars(la.scale))
-
-    def reset(self, t0: float, est: Estimate, ref: AttitudeReference) -> np.ndarray:
-        """α^c(0) = α(0), ϑ̂(0) = γ̂(0) = r(0) = 0 (raises ValueError when |e(0)| ≥ ρ(0))."""
-        return self.law.initial_state(t0, chain_states(est, ref))
 
 
 @njit(cache=True, error_model="numpy")
@@ -288,7 +295,7 @@ def dsc_kernel(t, dt, est, ref, model, design, state, cmd, sig):
 _DSC_SIGNALS = (("z", (3, 2)), ("omega", (3, 1)), ("theta_hat", (3, 2)), ("r", (3,)), ("u", (3,)))
 
 
-class DSCAttitude(_Nominal):
+class DSCAttitude(_ChainController):
     """A baseline of :mod:`pptc.baselines` per axis on the same chains and knowledge as :class:`PPTCAttitude`:
     the conventional adaptive DSC (``design.funnel`` None: no funnel of its own) or the exponential-funnel
     PPC (its funnel stops the run when breached)."""
@@ -297,19 +304,8 @@ class DSCAttitude(_Nominal):
 
     def __init__(self, design: pptc.DSCDesign, chain: AttitudeChain, J0: np.ndarray,
                  wheel_axes_B=None, wheel_spin_inertia=None):
-        super().__init__(J0, wheel_axes_B, wheel_spin_inertia)
-        if not isinstance(chain, AttitudeChain):
-            raise TypeError(f"chain must be an AttitudeChain, got {chain!r}")
-        self.design, self.chain = design, chain
-        m = 3 * self.n_sat
-        self.law = pptc.AdaptiveDSC(chain.strict_feedback(), design, pptc.ConstantReference((0.0,) * m), n_chains=m)
+        super().__init__(pptc.AdaptiveDSC, design, chain, J0, wheel_axes_B, wheel_spin_inertia)
         self.name = "ppc-exp" if design.funnel is not None else "dsc"
-        self.funnel = design.funnel
-        self.state_layout = self.law.layout
         self.signals = pptc.StateLayout(fields=_DSC_SIGNALS)
         kinds, specs = ([design.funnel.spec[0]], [design.funnel.spec[1]]) if design.funnel is not None else ([], [])
         self.design_vector = _design_vector(kinds, specs, self.law.gains, chain.scalars(1.0))
-
-    def reset(self, t0: float, est: Estimate, ref: AttitudeReference) -> np.ndarray:
-        """α^c(0) = α(0), ϑ̂(0) = r(0) = 0 (PPC: raises ValueError when |e(0)| ≥ ρ(0))."""
-        return self.law.initial_state(t0, chain_states(est, ref))

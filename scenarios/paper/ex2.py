@@ -463,7 +463,7 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
     p = metrics.get("proposed")
     if p is None:
         return "Paper claims not checked: the proposed controller was not run."
-    if p["status"] != "completed":
+    if p["status"] != Status.COMPLETED:
         return f"Paper claims not checked: the proposed controller did not complete ({p['message']})."
     d = metrics.get("dsc")
     parts = [*_claims_error(p, cfg), *_claim_filter(p, d, cfg), *_claims_against_dsc(p, d),
@@ -521,7 +521,7 @@ def _claim_filter(p: dict, d: dict | None, cfg: Example2Config) -> list[str]:
 
 def _claims_against_dsc(p: dict, d: dict | None) -> list[str]:
     """(4) the DSC's persistent error, (5) the initial control effort."""
-    if d is None or d["status"] != "completed" or d["max_e_15_20"] is None or not p["max_e_15_20"]:
+    if d is None or d["status"] != Status.COMPLETED or d["max_e_15_20"] is None or not p["max_e_15_20"]:
         return []
     less = p["u_0"] < d["u_0"]
     return [
@@ -539,7 +539,7 @@ def _claims_bounded(p: dict, d: dict | None, cfg: Example2Config) -> list[str]:
     parts = [f"(6) Paper: the estimates remain bounded. Ours: max |estimate| = {p['estimates_max']:.3g},"
              f" final (theta1, theta2, gamma1) = ({', '.join(f'{v:.3g}' for v in p['estimates_final'])})."]
     ms = p["max_abs_states"]
-    dsc_ran = d is not None and d["status"] == "completed"
+    dsc_ran = d is not None and d["status"] == Status.COMPLETED
     text = (f"(7) Paper: states, xi and r stay bounded{' under both controllers' if dsc_ran else ''}. Ours: max"
             f" |xi| = {ms['xi']:.3g}, |x1| = {ms['x1']:.3g}, |x2| = {ms['x2']:.3g}, r = {ms['r']:.3g} (proposed)")
     if dsc_ran:
@@ -566,7 +566,7 @@ def _ablations(metrics: dict, p: dict) -> list[str]:
         a = metrics.get(name)
         if a is None:
             continue
-        if a["status"] != "completed":
+        if a["status"] != Status.COMPLETED:
             abl.append(f"{what}: did not complete ({a['status']})")
             continue
         abl.append(f"{what}: |e(T)| {abs(a['e_T']):.3g}, max |e| on [15,20] {a['max_e_15_20']:.2e}"

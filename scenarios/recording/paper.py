@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import rerun.blueprint as rrb
 
+from pptc.status import Status
 from scenarios.recording import PALETTE, Recording
 from scenarios.registry import RunOutput
 
@@ -52,7 +53,7 @@ def record_example1(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
             if low.size:
                 rec.event(t[low[0]], f"sigma_bar={key}: funnel margin below 5 % ({margin[low[0]]:.3f})", "warn")
             m = out.metrics.get(key, {})
-            level = "info" if m.get("status") == "completed" else "error"
+            level = "info" if m.get("status") == Status.COMPLETED else "error"
             rec.event(t[-1], f"sigma_bar={key}: run finished, status {m.get('status')}", level)
         T = out.extra.get("T")
         if T is not None:
@@ -91,7 +92,7 @@ def record_example2(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
                 rec.series(f"/gains/{name}", t, np.column_stack([ts["sigma1"], ts["sigma2"]]),
                            names=[f"sigma1, {name}", f"sigma2, {name}"], colors=col * 2)
             m = out.metrics.get(name, {})
-            level = "info" if m.get("status") == "completed" else "error"
+            level = "info" if m.get("status") == Status.COMPLETED else "error"
             rec.event(t[-1], f"{name}: run finished, status {m.get('status')}", level)
             if name == "proposed":
                 rec.funnel("/e/funnel", t, ts["rho"])
