@@ -226,7 +226,8 @@ def test_sigint_leaves_a_readable_folder(tmp_path):
     import signal
     import time
 
-    args = ["run", "slew", "--out", str(tmp_path), "--set", "t_final=200.0", "--set", "control.period=0.001"]
+    # long enough (about 15 s) that the interrupt lands in the loop, not after it
+    args = ["run", "slew", "--out", str(tmp_path), "--set", "t_final=1500.0", "--set", "control.period=0.01"]
     # A shell that starts jobs in the background ignores SIGINT for them, and Python then never installs
     # its Ctrl-C handler: give the child the default disposition, as an interactive terminal would.
     proc = subprocess.Popen([*PPTC, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -246,7 +247,7 @@ def test_sigint_leaves_a_readable_folder(tmp_path):
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["status"] == "interrupted" and "interrupted" in s["message"]
     ts = np.load(tmp_path / "timeseries.npz")
-    assert 0 < ts["t"][-1] < 200.0 and np.all(np.isfinite(ts["sigma_BN"]))
+    assert 0 < ts["t"][-1] < 1500.0 and np.all(np.isfinite(ts["sigma_BN"]))
     from tests.rrd import entity_paths
 
     assert "/att/err/x/e" in entity_paths(tmp_path / "recording.rrd")
