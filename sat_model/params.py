@@ -496,6 +496,8 @@ def load_satellite_params(path: str | Path, overrides: Sequence[str] = ()) -> Sa
             data = tomllib.load(fh)
     except FileNotFoundError:
         raise FileNotFoundError(f"spacecraft file not found: {str(path)!r}") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text file (TOML is UTF-8)") from None
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
     for i, item in enumerate(overrides):

@@ -8,19 +8,20 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
+import shlex
 import shutil
 import subprocess
 import sys
-import threading
-import time
 import traceback
 from pathlib import Path
 
 from pptc.status import Status
-from scenarios.config import ConfigError, apply_overrides, load_toml, to_dict, to_toml
-from scenarios.registry import RunContext, RunOutput, Scenario, get_scenario, scenario_names
-from scenarios.runfolder import atomic_write_bytes, jsonable, versions, write_config, write_summary, write_timeseries
+from scenarios.config import ConfigError, apply_overrides, load_toml, to_toml
+from scenarios.folders import FolderError, folder_kind, read_json, run_folder, target_path
+from scenarios.registry import Scenario, get_scenario, scenario_names
+from scenarios.runfolder import atomic_write_bytes, jsonable
+from scenarios.runner import execute
+from scenarios.signals import INTERRUPTS
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 CONFIG_DIR = Path(__file__).parent / "configs"
@@ -28,59 +29,9 @@ DEFAULT_BATCH = 50  # the campaign's default --batch (scenarios.campaign.batch.D
 
 
 def _display() -> bool:
+    import os
+
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-COMPILE_NOTICE = ("pptc: compiling the run's kernels with numba (the first run after installing or editing pptc; "
-                  "about a minute on 2 cores; later runs load them from numba's cache in a fraction of a second)...")
-
-
-class Progress:
-    """A one-line progress bar on stderr (sim time, real-time factor, ETA) when stderr is a terminal; and, on
-    stderr in any case, a notice when the run has not reported progress ``notice_after`` seconds after it started:
-    numba is compiling the kernels (the first run after installing)."""
-
-    def __init__(self, enabled: bool, delay: float = 2.0, notice_after: float = 3.0):
-        self.enabled = enabled and sys.stderr.isatty()
-        self.start = time.perf_counter()
-        self.delay, self.last, self.shown = delay, 0.0, False
-        self._notice = threading.Timer(notice_after, self._say_compiling) if enabled else None
-        self._reported = False
-        if self._notice is not None:
-            self._notice.daemon = True
-            self._notice.start()
-
-    def _say_compiling(self) -> None:
-        if not self._reported:
-            sys.stderr.write(COMPILE_NOTICE + "\n")
-            sys.stderr.flush()
-
-    def __call__(self, t: float, t_final: float) -> None:
-        if not self._reported:
-            self._reported = True
-            if self._notice is not None:
-                self._notice.cancel()
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        wall = now - self.start
-        if wall < self.delay or now - self.last < 0.2:
-            return
-        self.last, self.shown = now, True
-        frac = min(max(t / t_final, 0.0), 1.0) if t_final > 0 else 1.0
-        rtf = t / wall if wall > 0 else 0.0
-        eta = wall * (1 - frac) / frac if frac > 0 else float("inf")
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r[{bar:<30}] t = {t:8.3f}/{t_final:g} s  x{rtf:6.2f} real time  ETA {eta:6.1f} s ")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        self._reported = True
-        if self._notice is not None:
-            self._notice.cancel()
-        if self.shown:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
 
 
 def _exit_code(status: str) -> int:
@@ -107,77 +58,26 @@ def resolve_config(scenario: Scenario, config_file: str | None, overrides: list[
     return apply_overrides(cfg, sets)
 
 
-def _controller_of(cfg) -> str | None:
-    d = to_dict(cfg)
-    if isinstance(d.get("controller"), dict):
-        return d["controller"].get("kind")
-    if "controllers" in d:
-        return ",".join(d["controllers"])
-    return None
+def check_run(scenario: Scenario, cfg, seed: int) -> None:
+    """Every check of the run that can be made from its inputs (ConfigError), before anything is written."""
+    if scenario.check is not None:
+        scenario.check(cfg, seed)
 
 
-def execute(scenario: Scenario, cfg, out: Path, *, seed: int, record: bool, spawn: bool, quiet: bool) -> dict:
-    """Run one scenario into the run folder ``out``; returns the final summary (also on disk).
+def _default_out(args, default: str) -> str:
+    return default if args.out is None else args.out
 
-    The scenario's checks run first: a ConfigError they raise is bad input and leaves ``out`` untouched
-    (the summary returned has status ``bad_input`` and nothing is written). An exception of the run
-    itself is an internal error (status ``internal_error``, its traceback in the summary), never bad input.
-    """
-    summary = {
-        "scenario": scenario.name,
-        "controller": _controller_of(cfg),
-        "seed": seed,
-        "versions": versions(),
-        "parameters": jsonable(to_dict(cfg)),
-        "status": Status.RUNNING,
-        "message": "the run started and has not finished",
-        "metrics": {},
-    }
-    try:
-        if scenario.check is not None:
-            scenario.check(cfg, seed)
-    except ConfigError as exc:
-        return summary | {"status": Status.BAD_INPUT, "message": str(exc)}
-    write_config(out, to_toml(cfg, header=f"pptc run {scenario.name}: fully resolved config (--config repeats it)",
-                              comments=True))
-    write_summary(out, summary)
-    progress = Progress(enabled=not quiet)
-    ctx = RunContext(quiet=quiet, seed=seed, progress=progress)
-    wall0 = time.perf_counter()
-    try:
-        result = scenario.run(cfg, ctx)
-    except KeyboardInterrupt:
-        result = RunOutput(status=Status.INTERRUPTED, message="interrupted by the user", metrics={}, timeseries={})
-    except ConfigError as exc:  # a check only the run could make: still the user's input
-        result = RunOutput(status=Status.BAD_INPUT, message=str(exc), metrics={}, timeseries={})
-    except Exception as exc:  # a bug: say so, keep the traceback
-        result = RunOutput(status=Status.INTERNAL_ERROR, message=f"internal error: {type(exc).__name__}: {exc}",
-                           metrics={}, timeseries={})
-        summary["traceback"] = traceback.format_exc()
-    progress.close()
-    summary["wall_time_s"] = time.perf_counter() - wall0
-    if result.timeseries:
-        write_timeseries(out, result.timeseries)
-    t_series = result.timeseries.get("t")
-    summary.update(status=result.status, message=result.message, metrics=result.metrics, table=result.table,
-                   sim_time_s=float(t_series[-1]) if t_series is not None and len(t_series) else None)
-    if result.claims:
-        summary["claims"] = result.claims
-    write_summary(out, summary)
-    recorder = scenario.recorder() if record and result.timeseries else None  # nothing to record if stopped in setup
-    if recorder is not None:
-        rrd = out / "recording.rrd"
-        result.extra.setdefault("scenario", scenario.name)
-        try:
-            recorder(result, rrd, f"{out.name}-seed{seed}", spawn)
-            summary["recording"] = rrd.name
-        except KeyboardInterrupt:
-            summary.update(status=Status.INTERRUPTED,
-                           message=result.message + "; interrupted while writing the recording")
-        if spawn and not _display():
-            _err("pptc", "no display found: not opening a live viewer; the recording is in the run folder")
-        write_summary(out, summary)
-    return summary
+
+def _serve_hint(rrd: Path) -> str:
+    """How to look at a recording without a display, privately: the web viewer on this machine only."""
+    rerun = _tool("rerun")
+    return (f"{rerun} --serve-web --bind 127.0.0.1 {rrd}   (serves on this machine only: "
+            "open http://127.0.0.1:9090; from another machine, tunnel both ports first: "
+            "ssh -L 9090:127.0.0.1:9090 -L 9876:127.0.0.1:9876 THIS_HOST)")
+
+
+def _tool(name: str) -> str:
+    return name if shutil.which(name) else str(Path(sys.executable).parent / name)
 
 
 def _report(summary: dict, out: Path, quiet: bool) -> None:
@@ -189,11 +89,8 @@ def _report(summary: dict, out: Path, quiet: bool) -> None:
     print(f"run folder: {out}")
     if "recording" in summary:
         rrd = out / summary["recording"]
-        here = Path(sys.executable).parent
-        pptc = "pptc" if shutil.which("pptc") else str(here / "pptc")
-        rerun = "rerun" if shutil.which("rerun") else str(here / "rerun")
-        print(f"recording: {rrd}  (open it with: {pptc} view {out}   or   {rerun} {rrd};"
-              f" without a display: {rerun} --serve-web {rrd})")
+        print(f"recording: {rrd}  (open it with: {_tool('pptc')} view {out}   or   {_tool('rerun')} {rrd};"
+              f" without a display: {_serve_hint(rrd)})")
 
 
 # ----------------------------------------------------------------------------------------- commands
@@ -206,137 +103,169 @@ def cmd_list(args) -> int:
     return EXIT_OK
 
 
-def _scenario_or_error(name: str, prefix: str) -> Scenario | None:
+def _scenario(name: str) -> Scenario:
     try:
         return get_scenario(name)
     except KeyError as exc:
-        _err(prefix, exc.args[0])
-        return None
+        raise ConfigError(exc.args[0]) from None
 
 
 def cmd_run(args) -> int:
-    prefix = f"pptc run {args.name}"
-    scenario = _scenario_or_error(args.name, prefix)
-    if scenario is None:
-        return EXIT_BAD_INPUT
-    try:
-        cfg = resolve_config(scenario, args.config, args.set or [], args.controller)
-    except ConfigError as exc:
-        _err(prefix, str(exc))
-        return EXIT_BAD_INPUT
-    out = Path(args.out or f"runs/{args.name}")
-    summary = execute(scenario, cfg, out, seed=args.seed, record=not args.no_record, spawn=args.spawn,
-                      quiet=args.quiet)
+    scenario = _scenario(args.name)
+    cfg = resolve_config(scenario, args.config, args.set or [], args.controller)
+    check_run(scenario, cfg, args.seed)
+    out = _default_out(args, f"runs/{args.name}")
+    with run_folder(out, "run", force=args.force, command=args.command_line) as folder:
+        summary = execute(scenario, cfg, folder, label=target_path(out).name, seed=args.seed,
+                          record=not args.no_record, spawn=args.spawn, quiet=args.quiet)
     if summary["status"] in (Status.BAD_INPUT, Status.INTERNAL_ERROR):
-        _err(prefix, summary["message"])
+        _err(args.prefix, summary["message"] + (f" (details in {Path(out) / 'summary.json'})"
+                                                 if summary["status"] == Status.INTERNAL_ERROR else ""))
     else:
-        _report(summary, out, args.quiet)
+        _report(summary, target_path(out), args.quiet)
     return _exit_code(summary["status"])
 
 
 def cmd_compare(args) -> int:
-    prefix = f"pptc compare {args.name}"
-    scenario = _scenario_or_error(args.name, prefix)
-    if scenario is None:
-        return EXIT_BAD_INPUT
+    scenario = _scenario(args.name)
     if not scenario.controllers:
-        _err(prefix, "this scenario has no controllers to compare")
-        return EXIT_BAD_INPUT
-    out = Path(args.out or f"runs/compare-{args.name}")
-    try:
-        cfgs = {c: resolve_config(scenario, args.config, args.set or [], c) for c in scenario.controllers}
-    except ConfigError as exc:
-        _err(prefix, str(exc))
-        return EXIT_BAD_INPUT
+        raise ConfigError("this scenario has no controllers to compare")
+    cfgs = {c: resolve_config(scenario, args.config, args.set or [], c) for c in scenario.controllers}
+    refused = {}
+    for name, cfg in cfgs.items():  # every check first: a refused controller is listed, the others run
+        try:
+            check_run(scenario, cfg, args.seed)
+        except ConfigError as exc:
+            refused[name] = str(exc)
+    if len(refused) == len(cfgs):
+        raise ConfigError("every controller refuses this config: " + "; ".join(f"{k}: {m}" for k, m in refused.items()))
+    out = _default_out(args, f"runs/compare-{args.name}")
+    with run_folder(out, "compare", force=args.force, command=args.command_line) as folder:
+        rows, statuses = _run_controllers(args, scenario, {k: c for k, c in cfgs.items() if k not in refused}, folder)
+        statuses |= dict.fromkeys(refused, Status.BAD_INPUT)
+        table = _comparison_table(rows, refused)
+        comparison = {"kind": "compare", "scenario": scenario.name, "seed": args.seed, "status": statuses,
+                      "refused": refused, "metrics": rows, "table": table}
+        with INTERRUPTS.held(reraise=False):
+            atomic_write_bytes(folder / "comparison.json", (json.dumps(jsonable(comparison), indent=2) + "\n").encode())
+    if not args.quiet:
+        print(table)
+        print(f"comparison: {target_path(out) / 'comparison.json'}")
+    if Status.INTERRUPTED in statuses.values():
+        return EXIT_INTERRUPTED
+    return EXIT_OK if all(Status(st).finished for k, st in statuses.items() if k not in refused) else EXIT_FAILED
+
+
+def _run_controllers(args, scenario: Scenario, cfgs: dict, folder: Path) -> tuple[dict, dict]:
     rows, statuses = {}, {}
     for name, cfg in cfgs.items():
         if not args.quiet:
             print(f"running {name} ...", flush=True)
-        s = execute(scenario, cfg, out / name, seed=args.seed, record=not args.no_record, spawn=False,
-                    quiet=True)
+        (folder / name).mkdir()
+        s = execute(scenario, cfg, folder / name, label=name, seed=args.seed, record=not args.no_record,
+                    spawn=False, quiet=True)
         rows[name], statuses[name] = s["metrics"], s["status"]
         if not args.quiet and s["status"] != Status.COMPLETED:
             print(f"  {name}: {s['status']} ({s['message']})", flush=True)
-        if s["status"] == Status.INTERRUPTED:
+        if s["status"] == Status.INTERRUPTED or INTERRUPTS.received is not None:
             break
-    table = _comparison_table(scenario, rows)
-    comparison = {"scenario": scenario.name, "seed": args.seed, "status": statuses, "metrics": rows,
-                  "table": table}
-    atomic_write_bytes(out / "comparison.json", (json.dumps(jsonable(comparison), indent=2) + "\n").encode())
-    if not args.quiet:
-        print(table)
-        print(f"comparison: {out / 'comparison.json'}")
-    if Status.INTERRUPTED in statuses.values():
-        return EXIT_INTERRUPTED
-    if all(st == Status.BAD_INPUT for st in statuses.values()):
-        return EXIT_BAD_INPUT
-    return EXIT_OK if all(Status(st).finished for st in statuses.values()) else EXIT_FAILED
+    return rows, statuses
 
 
-def _comparison_table(scenario: Scenario, rows: dict) -> str:
+def _comparison_table(rows: dict, refused: dict) -> str:
     from scenarios.attitude.metrics import attitude_table
 
     done = {k: m for k, m in rows.items() if "pointing_error_at_T_deg" in m}
-    if done:
-        skipped = [k for k in rows if k not in done]
-        return attitude_table(done) + "".join(f"\n{k:<14} (no metrics: the run did not start)" for k in skipped)
-    return json.dumps(jsonable(rows), indent=1)
+    lines = [attitude_table(done)] if done else []
+    lines += [f"{k:<14} (no metrics: the run did not start)" for k in rows if k not in done]
+    lines += [f"{k:<14} refused: {m}" for k, m in refused.items()]
+    return "\n".join(lines)
 
 
 def cmd_paper(args) -> int:
-    out = Path(args.out or "runs/paper")
-    codes = []
+    out = Path(_default_out(args, "runs/paper"))
+    runs = []
     for name in ("paper-ex1", "paper-ex2"):
-        scenario = _scenario_or_error(name, "pptc paper")
-        if scenario is None:
-            return EXIT_BAD_INPUT
-        s = execute(scenario, scenario.config_type(), out / name, seed=0, record=not args.no_record,
-                    spawn=False, quiet=args.quiet)
-        _report(s, out / name, args.quiet)
+        scenario = _scenario(name)
+        cfg = scenario.config_type()
+        check_run(scenario, cfg, 0)
+        runs.append((scenario, cfg, out / name))
+    codes = []
+    for scenario, cfg, folder_out in runs:
+        with run_folder(str(folder_out), "run", force=args.force, command=args.command_line) as folder:
+            s = execute(scenario, cfg, folder, label=scenario.name, seed=0, record=not args.no_record, spawn=False,
+                        quiet=args.quiet)
+        _report(s, target_path(str(folder_out)), args.quiet)
         codes.append(_exit_code(s["status"]))
-        if codes[-1] == EXIT_INTERRUPTED:
+        if codes[-1] == EXIT_INTERRUPTED or INTERRUPTS.received is not None:
             return EXIT_INTERRUPTED
     return max(codes)
 
 
-def _load_summary(folder: str) -> dict | None:
-    path = Path(folder) / "summary.json"
-    try:
-        return json.loads(path.read_text())
-    except FileNotFoundError:
-        _err("pptc", f"no run folder at {folder} (missing {path})")
-    except json.JSONDecodeError as exc:
-        _err("pptc", f"{path} is not valid JSON: {exc}")
-    return None
-
-
 def cmd_show(args) -> int:
-    s = _load_summary(args.dir)
-    if s is None:
-        return EXIT_BAD_INPUT
-    print(f"scenario: {s.get('scenario')}   controller: {s.get('controller')}   seed: {s.get('seed')}")
-    print(f"status: {s.get('status')} ({s.get('message')})")
+    path = Path(args.dir)
+    kind, why = folder_kind(path)
+    if kind in ("absent", "empty"):
+        what = "it does not exist" if kind == "absent" else "it is empty"
+        raise FolderError(f"no pptc folder at {args.dir} ({what})")
+    if kind == "foreign":
+        raise FolderError(f"{args.dir} is not a pptc folder ({why})")
+    if kind == "compare":
+        c = _mapping(path / "comparison.json")
+        print(f"comparison of {c.get('scenario')!s} (seed {c.get('seed')!s}): {_statuses(c.get('status'))}")
+        print(c.get("table") or json.dumps(c.get("metrics"), indent=1))
+        return EXIT_OK
+    s = _mapping(path / "summary.json")
+    if kind == "montecarlo":
+        from scenarios.campaign import summary_table
+
+        try:
+            print(summary_table(s))
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise FolderError(f"cannot read {path / 'summary.json'}: not a complete campaign summary ({exc!r})") \
+                from None
+        print(f"status: {s.get('status')!s} ({s.get('message')!s})")
+        return EXIT_OK
+    _show_run(s, path)
+    return EXIT_OK
+
+
+def _mapping(path: Path) -> dict:
+    value = read_json(path)
+    if not isinstance(value, dict):
+        raise FolderError(f"cannot read {path}: not a pptc summary (a JSON {type(value).__name__}, not an object)")
+    return value
+
+
+def _statuses(v) -> str:
+    return ", ".join(f"{k}: {x}" for k, x in v.items()) if isinstance(v, dict) else str(v)
+
+
+def _number(v, fmt: str) -> str:
+    return format(v, fmt) if isinstance(v, int | float) and not isinstance(v, bool) else str(v)
+
+
+def _show_run(s: dict, path: Path) -> None:
+    print(f"scenario: {s.get('scenario')!s}   controller: {s.get('controller')!s}   seed: {s.get('seed')!s}")
+    print(f"status: {s.get('status')!s} ({s.get('message')!s})")
     if s.get("wall_time_s") is not None:
-        print(f"sim time: {s.get('sim_time_s')} s   wall time: {s['wall_time_s']:.2f} s")
-    if s.get("table"):
+        print(f"sim time: {_number(s.get('sim_time_s'), 'g')} s   wall time: {_number(s['wall_time_s'], '.2f')} s")
+    if isinstance(s.get("table"), str) and s["table"]:
         print(s["table"])
     else:
         print(json.dumps(s.get("metrics", {}), indent=2))
-    if "recording" in s:
-        print(f"recording: {Path(args.dir) / s['recording']}")
-    return EXIT_OK
+    if isinstance(s.get("recording"), str):
+        print(f"recording: {path / s['recording']}")
 
 
 def cmd_view(args) -> int:
     rrd = Path(args.dir) / "recording.rrd"
-    if not rrd.exists():
-        _err("pptc view", f"no recording at {rrd} (was the run made with --no-record?)")
-        return EXIT_BAD_INPUT
-    viewer = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    if not rrd.is_file():
+        raise FolderError(f"no recording at {rrd} (was the run made with --no-record?)")
     if not _display():
-        _err("pptc view", f"no display found. Serve it to a browser instead: {viewer} --serve-web {rrd}")
+        _err("pptc view", f"no display found. Serve it to a browser instead: {_serve_hint(rrd)}")
         return EXIT_FAILED
-    return subprocess.call([viewer, str(rrd)])
+    return subprocess.call([_tool("rerun"), str(rrd)])
 
 
 # ----------------------------------------------------------------------------------------- campaigns
@@ -369,6 +298,9 @@ def add_montecarlo_parser(sub) -> None:
     sp.add_argument("--only", type=int, metavar="INDEX",
                     help="rerun sample INDEX alone into DIR/sample-INDEX/ (summary.json, recording.rrd)")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.add_argument("--force", action="store_true",
+                    help="replace the output folder even if it is not a pptc campaign folder, or holds another "
+                         "campaign (which is then deleted)")
     sp.set_defaults(func=cmd_montecarlo)
 
 
@@ -377,22 +309,25 @@ def _rerun_only(args, campaign, out: Path, say) -> int:
 
     if args.only < 0:
         raise CampaignError(f"--only {args.only}: a sample index is >= 0")
+    if args.only >= campaign.samples:
+        raise CampaignError(f"--only {args.only}: the campaign has samples 0 to {campaign.samples - 1}")
     check_folder(args.name, campaign, out)
     rows, _ = read_rows(out)
-    info = record_sample(args.name, campaign, args.only, out / f"sample-{args.only}", rows.get(args.only))
-    row = json.loads((out / f"sample-{args.only}" / "summary.json").read_text())
+    info = record_sample(args.name, campaign, args.only, out / f"sample-{args.only}", rows.get(args.only),
+                         command=args.command_line)
+    row = info["row"]
     say(json.dumps({k: row[k] for k in ("index", "status", "pass", "criteria", "metrics")}, indent=1))
     if "matches_table" in info:
         say(f"stored row {'matches' if info['matches_table'] else 'DIFFERS'} "
             f"(max relative difference {info['max_relative_difference']:.3g})")
-    say(f"recording: {info['recording']}")
-    return EXIT_OK if row["pass"] else EXIT_FAILED
+    if "recording" in info:
+        say(f"recording: {info['recording']}")
+    return EXIT_INTERRUPTED if INTERRUPTS.received is not None else EXIT_OK if row["pass"] else EXIT_FAILED
 
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
-    from scenarios.campaign import CampaignError, resolve_campaign, run_campaign, summary_table
-
-    prefix = f"pptc montecarlo {args.name}"
+    from scenarios.campaign import CampaignError, check_folder, resolve_campaign, run_campaign, summary_table
+    from scenarios.folders import campaign_folder, replace_with_empty
 
     def say(text: str) -> None:
         if not args.quiet:
@@ -400,32 +335,32 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 
     try:
         campaign = resolve_campaign(args.name, args.config, args.set or [], args.samples, args.seed)
-    except ConfigError as exc:
-        _err(prefix, str(exc))
-        return EXIT_BAD_INPUT
-    out = Path(args.out or f"runs/montecarlo-{args.name}")
-    try:
-        if args.only is not None:
-            return _rerun_only(args, campaign, out, say)
-        summary = run_campaign(args.name, campaign, out, workers=args.workers, executor=args.executor,
-                               batch=args.batch, scheduler=args.scheduler, record_worst=args.record_worst, say=say)
+        with campaign_folder(_default_out(args, f"runs/montecarlo-{args.name}"), force=args.force,
+                             command=args.command_line) as out:
+            if args.force:
+                try:
+                    check_folder(args.name, campaign, out)
+                except CampaignError:  # another campaign: --force starts this one afresh
+                    replace_with_empty(out)
+            if args.only is not None:
+                return _rerun_only(args, campaign, out, say)
+            summary = run_campaign(args.name, campaign, out, workers=args.workers, executor=args.executor,
+                                   batch=args.batch, scheduler=args.scheduler, record_worst=args.record_worst,
+                                   say=say, command=args.command_line)
     except CampaignError as exc:
-        _err(prefix, str(exc))
-        return EXIT_BAD_INPUT
+        raise ConfigError(str(exc)) from None
     say(summary_table(summary))
     say(f"status: {summary['status']} ({summary['message']})")
     say(f"campaign folder: {out}")
     if "worst_recording" in summary:
         say(f"worst sample {summary['worst_recording']['index']}: {summary['worst_recording']['recording']}")
-    if summary["status"] == Status.INTERRUPTED:
+    if summary["status"] == Status.INTERRUPTED or INTERRUPTS.received is not None:
         return EXIT_INTERRUPTED
     return EXIT_OK if summary["pass_rate"]["met"] else EXIT_FAILED
 
 
 def cmd_config(args) -> int:
-    scenario = _scenario_or_error(args.name, "pptc config")
-    if scenario is None:
-        return EXIT_BAD_INPUT
+    scenario = _scenario(args.name)
     print(to_toml(scenario.config_type(), header=scenario_config_header(scenario), comments=True), end="")
     return EXIT_OK
 
@@ -461,6 +396,8 @@ def build_parser() -> argparse.ArgumentParser:
             sp.add_argument("--spawn", action="store_true",
                             help="also open a live Rerun viewer (only where a display exists)")
         sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+        sp.add_argument("--force", action="store_true",
+                        help="replace the output folder even if it is not a pptc folder of this kind")
 
     sp = sub.add_parser("run", help="run a scenario and write a run folder",
                         description="Run a named scenario and write DIR/config.toml, DIR/summary.json, "
@@ -484,6 +421,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="DIR", help="output folder (default runs/paper)")
     sp.add_argument("--no-record", action="store_true", help="do not write Rerun recordings")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.add_argument("--force", action="store_true",
+                    help="replace the output folder even if it is not a pptc folder of this kind")
     sp.set_defaults(func=cmd_paper)
 
     sp = sub.add_parser("show", help="print a finished run's summary", description="Print DIR/summary.json readably.")
@@ -505,12 +444,40 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """The command line; returns the exit code (0, 1, 2 or 130: see the module docstring)."""
+    INTERRUPTS.reset()
+    with INTERRUPTS.installed():
+        try:
+            args = build_parser().parse_args(argv)
+            args.command_line = shlex.join(["pptc", *(sys.argv[1:] if argv is None else argv)])
+            args.prefix = f"pptc {args.command}" + (f" {args.name}" if getattr(args, "name", None) else "")
+            code = _dispatch(args)
+        except KeyboardInterrupt:  # before a run folder was set up, or while its staging copy was dropped
+            _err("pptc", f"interrupted by {INTERRUPTS.name or 'the user'} before the run started; its folder is as "
+                         "it was")
+            return EXIT_INTERRUPTED
+    if INTERRUPTS.received is not None and code != EXIT_INTERRUPTED:
+        _err("pptc", f"interrupted by {INTERRUPTS.name} after the command had finished writing (exit code "
+                     f"{code} without it)")
+        return EXIT_INTERRUPTED
+    return code
+
+
+def _dispatch(args) -> int:
     try:
         return args.func(args)
+    except (ConfigError, FolderError) as exc:
+        _err(args.prefix, str(exc))
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        raise
+    except Exception as exc:
+        if INTERRUPTS.received is not None:  # the interrupt, surfacing inside a library as another error
+            _err("pptc", f"interrupted by {INTERRUPTS.name} (inside {type(exc).__name__})")
+            return EXIT_INTERRUPTED
+        _err(args.prefix, f"internal error (a bug in pptc; please report it with this traceback):\n"
+                          f"{traceback.format_exc()}")
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

@@ -109,7 +109,11 @@ def from_dict(cls, data: dict, source: str, prefix: str = ""):
     try:
         return cls(**kwargs)
     except (ValueError, TypeError) as exc:
-        raise ConfigError(f"{source}: invalid {prefix.rstrip('.') or cls.__name__}: {exc}") from None
+        text = str(exc)
+        head = re.match(r"[A-Za-z_]\w*", text)
+        if head and head.group(0) in fields:  # "rho_T_deg must be > 0": say it with its whole key
+            raise ConfigError(f"{source}: {prefix}{text}") from None
+        raise ConfigError(f"{source}: invalid {prefix.rstrip('.') or cls.__name__}: {text}") from None
 
 
 def to_dict(cfg) -> dict:
@@ -129,9 +133,13 @@ def load_toml(cls, path: str | Path):
     """Read a TOML file into dataclass ``cls`` (unknown keys, wrong types and ranges are errors)."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"config file not found: {path}") from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"cannot read {path}: not a text file (TOML is UTF-8; byte {exc.start} is not)") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
     return from_dict(cls, data, str(path))

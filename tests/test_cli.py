@@ -222,42 +222,48 @@ def test_make_run_job_writes_summary_trajectories_and_recording(tmp_path):
     assert s["sim_time_s"] == 31.0 and s["wall_time_s"] > 0
 
 
+def _started(out: Path) -> bool:
+    """A run into ``out`` has written its config into its staging sibling (it is past the set-up)."""
+    return any(out.parent.glob(f".{out.name}.pptc-*/config.toml"))
+
+
 def test_sigint_leaves_a_readable_folder(tmp_path):
     import signal
     import time
 
+    out = tmp_path / "run"
     # long enough (about 15 s) that the interrupt lands in the loop, not after it
-    args = ["run", "slew", "--out", str(tmp_path), "--set", "t_final=1500.0", "--set", "control.period=0.01"]
+    args = ["run", "slew", "--out", str(out), "--set", "t_final=1500.0", "--set", "control.period=0.01"]
     # A shell that starts jobs in the background ignores SIGINT for them, and Python then never installs
     # its Ctrl-C handler: give the child the default disposition, as an interactive terminal would.
     proc = subprocess.Popen([*PPTC, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 60
-    while time.time() < deadline:  # wait until the run has started
-        try:
-            if json.loads((tmp_path / "summary.json").read_text())["status"] == "running":
-                break
-        except (FileNotFoundError, json.JSONDecodeError):
-            pass
-        time.sleep(0.1)
-    time.sleep(3.0)  # past the set-up (about 0.3 s; an interrupt there has its own test), well before t_final
+    while time.time() < deadline and not _started(out):  # wait until the run has started
+        time.sleep(0.05)
+    assert not out.exists()  # the run is built beside its folder, not in it
+    time.sleep(3.0)  # past the numba cache load (a cold compile takes longer, and the loop then runs 15 s)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["status"] == "interrupted" and "interrupted" in s["message"]
-    ts = np.load(tmp_path / "timeseries.npz")
+    assert "Traceback" not in err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and "interrupted by Ctrl-C" in s["message"]
+    assert s["files"] == ["config.toml", "recording.rrd", "summary.json", "timeseries.npz"]
+    assert sorted(p.name for p in out.iterdir()) == s["files"]
+    ts = np.load(out / "timeseries.npz")
     assert 0 < ts["t"][-1] < 1500.0 and np.all(np.isfinite(ts["sigma_BN"]))
     from tests.rrd import entity_paths
 
-    assert "/att/err/x/e" in entity_paths(tmp_path / "recording.rrd")
+    assert "/att/err/x/e" in entity_paths(out / "recording.rrd")
+    assert not list(tmp_path.glob(".run.pptc-*"))  # no staging copy left
 
 
 def test_sigint_before_the_first_sample_is_still_a_clean_interrupt(tmp_path, monkeypatch):
     """Ctrl-C before the loop has logged anything (e.g. while numba compiles): status interrupted, no crash."""
     from scenarios.attitude import loop
-    from scenarios.cli import execute
     from scenarios.registry import get_scenario
+    from scenarios.runner import execute
 
     calls = [0]
 
@@ -268,23 +274,25 @@ def test_sigint_before_the_first_sample_is_still_a_clean_interrupt(tmp_path, mon
     scenario = get_scenario("slew")
     cfg = scenario.config_type()
     monkeypatch.setattr(loop._Buffers, "__init__", interrupted)  # before the first sample is logged
-    summary = execute(scenario, cfg, tmp_path, seed=0, record=True, spawn=False, quiet=True)
+    summary = execute(scenario, cfg, tmp_path, label="t", seed=0, record=True, spawn=False, quiet=True)
     assert calls[0] == 1 and summary["status"] == "interrupted", summary["message"]
+    assert summary["files"] == ["config.toml", "summary.json"]
 
 
 def test_sigint_while_the_run_is_being_set_up_is_a_clean_interrupt(tmp_path, monkeypatch):
     """Ctrl-C before the scenario has built its loop (the spacecraft model, say): exit status interrupted,
     no timeseries and no recording, and the summary on disk says so (it used to crash the recorder)."""
     from scenarios.attitude import scenarios
-    from scenarios.cli import execute
     from scenarios.registry import get_scenario
+    from scenarios.runner import execute
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
     scenario = get_scenario("slew")
     monkeypatch.setattr(scenarios.SatelliteBatch, "__init__", interrupted)
-    summary = execute(scenario, scenario.config_type(), tmp_path, seed=0, record=True, spawn=False, quiet=True)
+    summary = execute(scenario, scenario.config_type(), tmp_path, label="t", seed=0, record=True, spawn=False,
+                      quiet=True)
     assert summary["status"] == "interrupted" and "recording" not in summary
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "interrupted"
     assert not (tmp_path / "timeseries.npz").exists() and not (tmp_path / "recording.rrd").exists()

@@ -169,6 +169,51 @@ def test_a_folder_with_another_campaign_is_refused(reference, tmp_path, capsys):
     assert sorted(rows) == [0, 1, 2, 3, 4] and table({i: rows[i] for i in range(4)}) == table(reference[2])
 
 
+def test_force_starts_another_campaign_afresh(reference, tmp_path, capsys):
+    out = tmp_path / "other"
+    shutil.copytree(reference[0], out)
+    assert main(cli_args(out, "--seed", "3", "--force", samples=2)) == 0
+    rows, _ = read_rows(out)
+    assert sorted(rows) == [0, 1] and all(r["seed"]["entropy"] == 3 for r in rows.values())
+    assert not (out / "worst").exists()  # nothing of the old campaign is left
+
+
+def test_a_duplicated_row_is_corruption(reference, tmp_path, capsys):
+    out = tmp_path / "dup"
+    shutil.copytree(reference[0], out)
+    lines = (out / "samples.jsonl").read_bytes().splitlines(keepends=True)
+    (out / "samples.jsonl").write_bytes(b"".join(lines) + lines[1])
+    with pytest.raises(CampaignError, match="line 5 repeats sample 1"):
+        read_rows(out)
+    before = (out / "samples.jsonl").read_bytes()
+    assert main(cli_args(out)) == 2
+    assert "repeats sample 1" in capsys.readouterr().err and (out / "samples.jsonl").read_bytes() == before
+
+
+def test_an_interrupt_leaves_a_summary_that_agrees_with_the_rows(tmp_path, capsys, monkeypatch):
+    """The signal arrives right after a batch reached samples.jsonl, before the campaign counted it."""
+    import os
+
+    from scenarios.campaign import folder
+
+    real, calls = folder._append_rows, [0]
+
+    def append_then_signal(path, rows):
+        real(path, rows)
+        calls[0] += 1
+        if calls[0] == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(folder, "_append_rows", append_then_signal)
+    out = tmp_path / "int"
+    assert main(cli_args(out, samples=6)) == 130
+    s = json.loads((out / "summary.json").read_text())
+    rows, _ = read_rows(out)
+    assert s["status"] == "interrupted" and s["done"] == len(rows) == 4
+    monkeypatch.undo()
+    assert main(cli_args(out, samples=6)) == 0  # and it resumes
+
+
 def test_process_pool_gives_the_same_table(reference, tmp_path):
     run_campaign("slew", tiny(), tmp_path, batch=2, workers=2)
     assert table(read_rows(tmp_path)[0]) == table(reference[2])
@@ -179,6 +224,36 @@ def test_dask_local_cluster_gives_the_same_table(reference, tmp_path):
     summary = run_campaign("slew", tiny(), tmp_path, batch=2, workers=2, executor="dask")
     assert summary["execution"]["executor"] == "dask"
     assert table(read_rows(tmp_path)[0]) == table(reference[2])
+
+
+@pytest.mark.slow
+def test_dask_survives_a_killed_worker(tmp_path):
+    """A worker of a local Dask cluster is killed mid-campaign: its nanny restarts it, the scheduler reruns the
+    lost batch, and the table has every sample once, equal to the sequential run's."""
+    pytest.importorskip("distributed")
+    from distributed import Client, LocalCluster
+
+    campaign = tiny(samples=8)
+    sequential_out = tmp_path / "seq"
+    run_campaign("slew", campaign, sequential_out, batch=1)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        out, seen, killed = tmp_path / "dask", [], []
+
+        def kill_one_worker(text):
+            seen.append(text)
+            if len(seen) == 3:  # the first batches are in: kill a worker that is running another one
+                pids = client.run(lambda: __import__("os").getpid())
+                busy = [a for a, tasks in client.processing().items() if tasks] or list(pids)
+                killed.append(pids[busy[0]])
+                __import__("os").kill(killed[0], signal.SIGKILL)
+
+        summary = run_campaign("slew", campaign, out, batch=1, workers=2, executor="dask",
+                               scheduler=cluster.scheduler_address, say=kill_one_worker)
+        assert killed and killed[0] not in client.run(lambda: __import__("os").getpid()).values()
+    lines = (out / "samples.jsonl").read_bytes().splitlines()
+    assert summary["status"] == "completed" and len(lines) == 8  # nothing lost, nothing twice
+    assert table(read_rows(out)[0]) == table(read_rows(sequential_out)[0])
 
 
 def test_only_reruns_one_sample_alone(reference, tmp_path, capsys):

@@ -93,13 +93,30 @@ class MetricsSetup:
     def __init__(self, dt: float, T: float, n_steps: int, precision_deg: float, margin_target: float,
                  torque_limit: float, n_panels: int, n_wheels: int):
         self.dt, self.T = float(dt), float(T)
-        t = np.arange(n_steps) * self.dt
-        self.k_at_T = int(np.argmin(np.abs(t - self.T)))
-        after = np.flatnonzero(t >= self.T - 1e-9)
-        self.k_after_T = int(after[0]) if after.size else n_steps
+        self.k_at_T = _nearest_step(self.T, self.dt, n_steps)
+        self.k_after_T = _first_step_from(self.T - 1e-9, self.dt, n_steps)
         self.precision_deg, self.margin_target = float(precision_deg), float(margin_target)
         self.torque_limit = float(torque_limit)
         self.n_panels, self.n_wheels = int(n_panels), int(n_wheels)
+
+
+def _nearest_step(t: float, dt: float, n_steps: int) -> int:
+    """The step k in [0, n_steps) whose time k·dt is nearest t (the first of a tie)."""
+    k = min(max(round(t / dt), 0), n_steps - 1)
+    for c in (k - 1, k + 1):  # round() of the quotient can be one off the nearest product
+        if 0 <= c < n_steps and (abs(c * dt - t) < abs(k * dt - t) or (abs(c * dt - t) == abs(k * dt - t) and c < k)):
+            k = c
+    return k
+
+
+def _first_step_from(t: float, dt: float, n_steps: int) -> int:
+    """The first step k with k·dt >= t (n_steps when none)."""
+    k = min(max(math.ceil(t / dt), 0), n_steps)
+    while k > 0 and (k - 1) * dt >= t:
+        k -= 1
+    while k < n_steps and k * dt < t:
+        k += 1
+    return k
 
 
 def _time_below(last_above: float, n_kept: int, dt: float) -> float | None:

@@ -28,11 +28,12 @@ from sat_model.satellite import SatelliteBatch
 from scenarios.attitude.chains import AttitudeChain
 from scenarios.attitude.control import AttitudeController, DSCAttitude, MRPFeedback, PPTCAttitude
 from scenarios.attitude.guidance import GroundScan, Guidance, SmoothEigenaxisSlew, StepReference
-from scenarios.attitude.loop import AttitudeLoop, AttitudeResult
+from scenarios.attitude.loop import SHARED_COLUMNS, AttitudeLoop, AttitudeResult, truth_layout
 from scenarios.attitude.metrics import MetricsSetup, attitude_table
 from scenarios.attitude.navigation import PassThrough
 from scenarios.config import ConfigError
 from scenarios.registry import RunContext, RunOutput, Scenario
+from scenarios.resources import check_memory
 
 __all__ = [
     "CONFIGS",
@@ -89,6 +90,12 @@ class ReferenceConfig:
         return StepReference(axis=tuple(self.axis), angle=self.angle_deg * DEG)
 
 
+def _finite(key: str, v) -> None:
+    vals = v if isinstance(v, tuple) else (v,)
+    if not all(isinstance(x, float | int) and math.isfinite(x) for x in vals):
+        raise ValueError(f"{key} must be finite, got {list(vals) if isinstance(v, tuple) else v}")
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Controller choice and gains. Funnel values are per axis, in degrees of x₁ = 4σ_BR ≈ angle."""
@@ -122,6 +129,34 @@ class ControllerConfig:
     dsc_iota: tuple[float, ...] = (0.05, 0.05)  # adaptation gains ι_i
     dsc_sigma: tuple[float, ...] = (0.1, 0.1)  # 1/s, standard (constant) σ-modification
     dsc_eta: tuple[float, ...] = (1e-3, 1e-3)  # η_i of the robust terms ν tanh(κ s ν/η)
+
+    def __post_init__(self):
+        """Every range the designs need, in this table's keys and units (the designs check again, in rad)."""
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name != "kind":
+                _finite(f.name, v)
+        for name in ("K", "P", "T", "rho_0_deg", "rho_T_deg", "upsilon_rho", "upsilon_sigma", "varsigma_omega",
+                     "iota_gamma", "epsilon_rate", "g2_lower", "state_unit_deg", "r_decay", "dsc_tau"):
+            _above(name, getattr(self, name), 0.0)
+        for name in ("epsilon_floor", "r_gain", "r_offset", "psi_r_weight"):
+            _above(name, getattr(self, name), 0.0, strict=False)
+        if not self.rho_T_deg < self.rho_0_deg:
+            raise ValueError(f"rho_T_deg must be < rho_0_deg = {self.rho_0_deg:g} (a shrinking funnel), "
+                             f"got {self.rho_T_deg:g}")
+        _above("sigma_bar", self.sigma_bar, 1.0)
+        if not self.epsilon_floor < 1.0:
+            raise ValueError(f"epsilon_floor must be < 1 (ε starts at 1), got {self.epsilon_floor:g}")
+        for name, low, strict in (("varsigma_z", 0.0, True), ("iota_theta", 0.0, True), ("dsc_k", 0.0, True),
+                                  ("dsc_a", 0.0, True), ("dsc_iota", 0.0, True), ("dsc_sigma", 0.0, False),
+                                  ("dsc_eta", 0.0, True)):
+            v = getattr(self, name)
+            if len(v) != 2:
+                raise ValueError(f"{name} must have 2 entries (one per step of the chain), got {list(v)}")
+            for i, x in enumerate(v):
+                _above(f"{name}[{i}]", x, low, strict)
+        if not self.varsigma_z[0] > 0.5:
+            raise ValueError(f"varsigma_z[0] must be > 1/2 (the condition below eq:V1dot2), got {self.varsigma_z[0]:g}")
 
     def pptc_design(self) -> pptc.PPTCDesign:
         """The paper's design in SI units (rad): also the yardstick funnel of the controllers without one."""
@@ -184,10 +219,9 @@ class UncertaintyConfig:
     panel_stiffness_scale: float = 1.0  # true panel stiffness = the file's × this (the controller ignores panels)
 
 
-def _finite(key: str, v) -> None:
-    vals = v if isinstance(v, tuple) else (v,)
-    if not all(isinstance(x, float | int) and math.isfinite(x) for x in vals):
-        raise ValueError(f"{key} must be finite, got {list(vals) if isinstance(v, tuple) else v}")
+def _above(key: str, v: float, low: float, strict: bool = True) -> None:
+    if not (v > low if strict else v >= low):
+        raise ValueError(f"{key} must be {'>' if strict else '>='} {low:g}, got {v:g}")
 
 
 @dataclass(frozen=True)
@@ -270,11 +304,14 @@ def spacecraft_params(cfg: SlewConfig, seed: int) -> SatelliteParams:
     """The true spacecraft: the file with ``spacecraft.overrides``, the panel stiffness × its uncertainty, and the
     run's seed as the sensor-noise seed."""
     path = cfg.spacecraft.path()
-    if not path.is_file():
+    if not path.exists():
         raise ConfigError(f"spacecraft.file = {cfg.spacecraft.file!r}: no such file ({path})")
     try:
         p = load_satellite_params(path, cfg.spacecraft.overrides)
-    except (ValueError, TypeError, FileNotFoundError) as exc:
+    except OSError as exc:
+        raise ConfigError(f"spacecraft.file = {cfg.spacecraft.file!r}: cannot read {path}: {exc.strerror or exc}") \
+            from None
+    except (ValueError, TypeError) as exc:
         raise ConfigError(f"spacecraft: {exc}") from None
     k = cfg.uncertainty.panel_stiffness_scale
     panels = tuple(dataclasses.replace(pan, stiffness=pan.stiffness * k) for pan in p.panels)
@@ -322,12 +359,13 @@ def _torque_limit(p: SatelliteParams) -> float:
 
 
 def build(cfg: SlewConfig, params: list[SatelliteParams], *, nominal_inertia: np.ndarray | None = None,
-          initial_sigma_BN: np.ndarray | None = None) -> Built:
+          initial_sigma_BN: np.ndarray | None = None, log: bool = True) -> Built:
     """The run of ``cfg`` for the true spacecraft ``params`` (one per satellite).
 
     The controller's model is ``nominal_inertia`` (N, 3, 3) when given, else J0 = J_locked · diag(inertia_scale)
     of each true spacecraft. Raises ConfigError (in the config's keys and units) when the controller's design
-    is refused or the run would start outside its funnel.
+    is refused, the run would start outside its funnel, or (``log``: the time series are kept) its logs would
+    not fit in memory.
     """
     scale = np.diag(cfg.uncertainty.inertia_scale)
     J0 = (np.stack([p.locked_inertia_B @ scale for p in params]) if nominal_inertia is None
@@ -337,10 +375,22 @@ def build(cfg: SlewConfig, params: list[SatelliteParams], *, nominal_inertia: np
     yardstick = cfg.controller.pptc_design().funnel
     _check_start(cfg, controller, guidance, initial_sigma_BN, len(params))
     steps = round(cfg.t_final / cfg.control.period) + 1
+    if log:
+        _check_log_size(cfg, steps, params, controller)
     setup = MetricsSetup(dt=cfg.control.period, T=cfg.controller.T, n_steps=steps, precision_deg=cfg.precision_deg,
                          margin_target=cfg.margin_target, torque_limit=_torque_limit(params[0]),
                          n_panels=len(params[0].panels), n_wheels=len(params[0].wheels))
     return Built(cfg, list(params), controller, guidance, yardstick, setup)
+
+
+def _check_log_size(cfg: SlewConfig, steps: int, params: list[SatelliteParams], controller) -> None:
+    """The time series of a run that logs (one row per control step, per satellite) must fit in memory."""
+    p = params[0]
+    per_sat = truth_layout(len(p.panels), len(p.wheels)).size + controller.signals.size
+    # the loop's buffers, then the named series and the .npz written from them: about twice the buffers
+    need = 2 * 8 * steps * (SHARED_COLUMNS + len(params) * per_sat)
+    check_memory(need, f"t_final = {cfg.t_final:g} s at control.period = {cfg.control.period:g} s logs {steps:.3g} "
+                       "control steps", "shorten t_final or lengthen control.period")
 
 
 def _check_start(cfg, controller, guidance, initial_sigma_BN, n) -> None:

@@ -15,7 +15,7 @@ from scenarios.campaign.sampling import Sample, draw_sample, nominal_spacecraft
 from scenarios.registry import RunContext, RunOutput
 from scenarios.runfolder import jsonable
 
-__all__ = ["DEFAULT_BATCH", "rerun_sample", "run_sample_batch"]
+__all__ = ["DEFAULT_BATCH", "check_rerun", "rerun_sample", "run_sample_batch"]
 
 DEFAULT_BATCH = 50  # satellites per batch; measured in docs/montecarlo.md
 
@@ -48,7 +48,7 @@ def _simulate(campaign: MonteCarloConfig, samples: Sequence[Sample], log: bool =
     J0 = nominal_spacecraft(cfg).locked_inertia_B @ np.diag(cfg.uncertainty.inertia_scale)
     sigma0 = np.array([s.initial_sigma_BN for s in samples])
     built = build(cfg, [s.params for s in samples], nominal_inertia=np.repeat(J0[None], len(samples), axis=0),
-                  initial_sigma_BN=sigma0)
+                  initial_sigma_BN=sigma0, log=log)
     outs = run_batch(built, RunContext(quiet=True), initial_sigma_BN=sigma0,
                      initial_omega_BN_B=np.array([s.initial_omega_BN_B for s in samples]), log=log)
     if any(o.status == Status.INTERRUPTED for o in outs):
@@ -83,6 +83,12 @@ def run_sample_batch(campaign: MonteCarloConfig, indices: Sequence[int]) -> list
         else:
             rows.append(_row(campaign, s, o, len(samples), wall))
     return rows
+
+
+def check_rerun(campaign: MonteCarloConfig) -> None:
+    """A sample rerun alone keeps its time series: ConfigError (in the scenario's keys) if they cannot fit in
+    memory. Checked before a campaign with ``--record-worst`` or an ``--only`` rerun starts."""
+    build(campaign.scenario, [nominal_spacecraft(campaign.scenario)], log=True)
 
 
 def rerun_sample(campaign: MonteCarloConfig, index: int) -> tuple[dict, RunOutput]:

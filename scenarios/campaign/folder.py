@@ -13,13 +13,15 @@ from typing import Any
 
 from pptc import Status
 from sat_model.params import SatelliteParams
-from scenarios.campaign.batch import DEFAULT_BATCH, rerun_sample
+from scenarios.campaign.batch import DEFAULT_BATCH, check_rerun, rerun_sample
 from scenarios.campaign.config import CAMPAIGN_TYPES, CampaignError, MonteCarloConfig, campaign_header
 from scenarios.campaign.executors import EXECUTORS, check_executor, sequential
 from scenarios.campaign.sampling import draw_sample, nominal_spacecraft
 from scenarios.campaign.statistics import severity, summarize
 from scenarios.config import ConfigError, load_toml, to_dict, to_toml
+from scenarios.folders import run_folder
 from scenarios.runfolder import jsonable, versions, write_config, write_summary
+from scenarios.signals import INTERRUPTS
 
 __all__ = ["ROWS_FILE", "check_against_nominal", "check_folder", "max_relative_difference", "read_rows",
            "record_sample", "run_campaign"]
@@ -38,6 +40,8 @@ def read_rows(folder: str | Path) -> tuple[dict[int, dict], int]:
         data = path.read_bytes()
     except FileNotFoundError:
         return {}, 0
+    except OSError as exc:
+        raise CampaignError(f"cannot read {path}: {exc.strerror or exc}") from None
     rows: dict[int, dict] = {}
     good = 0
     for number, line in enumerate(data.splitlines(keepends=True), start=1):
@@ -45,11 +49,14 @@ def read_rows(folder: str | Path) -> tuple[dict[int, dict], int]:
             break  # the partial last line of a killed run
         try:
             row = json.loads(line)
-            index = row["index"]
-        except (json.JSONDecodeError, KeyError, TypeError):
+            index = int(row["index"])
+        except (ValueError, KeyError, TypeError):
             raise CampaignError(f"{path}: line {number} is not a sample row; the file was changed outside pptc") \
                 from None
-        rows.setdefault(int(index), row)
+        if index in rows:
+            raise CampaignError(f"{path}: line {number} repeats sample {index}; the file was changed outside pptc "
+                                "(pptc writes each sample once)") from None
+        rows[index] = row
         good += len(line)
     return rows, good
 
@@ -82,8 +89,8 @@ def check_folder(name: str, campaign: MonteCarloConfig, out: Path) -> None:
     summary_path, config_path = out / "summary.json", out / "config.toml"
     if summary_path.exists():
         try:
-            held = json.loads(summary_path.read_text()).get("scenario")
-        except json.JSONDecodeError:
+            held = json.loads(summary_path.read_bytes()).get("scenario")
+        except (OSError, ValueError, AttributeError):
             held = None
         if held is not None and held != name:
             raise CampaignError(f"{out} holds a campaign over scenario {held!r}, not {name!r}; use another --out")
@@ -115,7 +122,7 @@ def check_against_nominal(campaign: MonteCarloConfig, nominal: SatelliteParams) 
 
 def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, workers: int = 1,
                  executor: str = "local", batch: int = DEFAULT_BATCH, scheduler: str | None = None,
-                 record_worst: bool = False, say: Callable[[str], None] | None = None) -> dict:
+                 record_worst: bool = False, say: Callable[[str], None] | None = None, command: str = "") -> dict:
     """Run (or resume) a campaign into the folder ``out``; returns the final summary (also on disk).
 
     Parameters
@@ -137,6 +144,8 @@ def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, work
         Rerun the worst sample alone and write ``worst/recording.rrd``.
     say : callable, optional
         Progress lines go here (None: silent).
+    command : str
+        The command line, written into the lock of the worst sample's folder.
 
     Raises
     ------
@@ -153,6 +162,8 @@ def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, work
     pending = [i for i in range(campaign.samples) if i not in rows]
     nominal = nominal_spacecraft(campaign.scenario)
     check_against_nominal(campaign, nominal)
+    if record_worst:
+        check_rerun(campaign)
     for i in pending:  # every draw is checked before anything runs
         draw_sample(campaign, i, nominal)
     out.mkdir(parents=True, exist_ok=True)
@@ -172,15 +183,28 @@ def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, work
     run = sequential if workers == 1 and executor == "local" else EXECUTORS[executor]
     t0 = time.perf_counter()
     status, message = _run_jobs(campaign, out, rows, base, run(campaign, jobs, workers, scheduler), len(pending), say)
-    summary = summarize(campaign, rows, base | dict(status=status, message=message,
-                                                    wall_time_s=time.perf_counter() - t0))
-    write_summary(out, summary)
-    chosen = [r for i, r in rows.items() if i < campaign.samples]
-    if record_worst and status == Status.COMPLETED and chosen:
-        worst = min(chosen, key=severity)["index"]
-        summary["worst_recording"] = record_sample(name, campaign, worst, out / "worst", stored=rows[worst])
+    with INTERRUPTS.held(reraise=False):  # the final summary is always written, from the file itself
+        rows, _ = read_rows(out)
+        summary = summarize(campaign, rows, base | dict(status=status, message=message,
+                                                        wall_time_s=time.perf_counter() - t0))
         write_summary(out, summary)
+    chosen = [r for i, r in rows.items() if i < campaign.samples]
+    if record_worst and status == Status.COMPLETED and chosen and INTERRUPTS.received is None:
+        _record_worst(name, campaign, out, rows, chosen, summary, command)
     return summary
+
+
+def _record_worst(name: str, campaign: MonteCarloConfig, out: Path, rows: dict, chosen: list, summary: dict,
+                  command: str) -> None:
+    worst = min(chosen, key=severity)["index"]
+    try:
+        summary["worst_recording"] = record_sample(name, campaign, worst, out / "worst", stored=rows[worst],
+                                                   command=command)
+    except KeyboardInterrupt:
+        summary["message"] += f"; interrupted by {INTERRUPTS.name or 'the user'} while recording the worst sample " \
+                              "(not kept)"
+    with INTERRUPTS.held(reraise=False):
+        write_summary(out, summary)
 
 
 def _run_jobs(campaign: MonteCarloConfig, out: Path, rows: dict, base: dict, batches, n_pending: int,
@@ -204,29 +228,38 @@ def _run_jobs(campaign: MonteCarloConfig, out: Path, rows: dict, base: dict, bat
                 f"  failing so far: {fails}")
             write_summary(out, summarize(campaign, rows, base | dict(status=status, message=message,
                                                                      wall_time_s=elapsed)))
+    except Exception:
+        if INTERRUPTS.received is None:
+            raise
+        return _interrupted(done_now)  # a worker's error because the interrupt reached it too
     except KeyboardInterrupt:
-        return Status.INTERRUPTED, (f"interrupted by the user after {done_now} new samples; rerun the same command "
-                                    "to resume")
+        return _interrupted(done_now)
     return Status.COMPLETED, f"all {campaign.samples} samples done"
 
 
-def record_sample(name: str, campaign: MonteCarloConfig, index: int, folder: Path, stored: dict | None) -> dict:
-    """Rerun sample ``index`` alone into ``folder`` (summary.json, recording.rrd); compare with its stored row."""
+def _interrupted(done_now: int) -> tuple[Status, str]:
+    return Status.INTERRUPTED, (f"interrupted by {INTERRUPTS.name or 'the user'} after {done_now} new samples; "
+                                "rerun the same command to resume")
+
+
+def record_sample(name: str, campaign: MonteCarloConfig, index: int, folder: Path, stored: dict | None,
+                  command: str = "") -> dict:
+    """Rerun sample ``index`` alone into ``folder`` (summary.json, recording.rrd, swapped in whole); compare
+    with its stored row. Returns what was found (``row``: the rerun's row, ``recording``: its path)."""
     from scenarios.recording.attitude import record_attitude  # rerun is imported only to record
 
+    check_rerun(campaign)
     row, out = rerun_sample(campaign, index)
     info: dict[str, Any] = {"index": index, "folder": str(folder)}
     if stored is not None:
         info["max_relative_difference"] = max_relative_difference(stored["metrics"], row["metrics"])
         info["matches_table"] = info["max_relative_difference"] <= 1e-6
-    folder.mkdir(parents=True, exist_ok=True)
-    write_summary(folder, {"scenario": name, "kind": "montecarlo-sample", **row, **info,
-                           "parameters": jsonable(to_dict(campaign))})
     out.extra["scenario"] = name
-    rrd = folder / "recording.rrd"
-    record_attitude(out, rrd, f"{name}-montecarlo-sample{index}", False)
-    info["recording"] = str(rrd)
-    return info
+    with run_folder(str(folder), "montecarlo-sample", force=True, command=command) as staging:
+        record_attitude(out, staging / "recording.rrd", f"{name}-montecarlo-sample{index}", False)
+        write_summary(staging, {"scenario": name, "kind": "montecarlo-sample", **row, **info,
+                                "recording": "recording.rrd", "parameters": jsonable(to_dict(campaign))})
+    return info | {"row": row, "recording": str(folder / "recording.rrd")}
 
 
 def max_relative_difference(a: dict, b: dict) -> float:

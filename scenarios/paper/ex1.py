@@ -21,6 +21,7 @@ import pptc
 from pptc import Status
 from scenarios.config import ConfigError
 from scenarios.registry import RunContext, RunOutput, Scenario
+from scenarios.resources import check_memory
 
 __all__ = ["EX1", "Example1Config", "Example1Plant", "SolverConfig", "example1_controller", "run_example1"]
 
@@ -125,8 +126,20 @@ def output_grid(t_final: float, dt: float, must_include: tuple[float, ...] = ())
     return np.unique(np.concatenate([grid, [t for t in must_include if 0 < t < t_final]]))
 
 
+def check_output_size(cfg, state_sizes: list[int]) -> None:
+    """The saved series of every run (plant and controller state plus ~16 derived signals per output time, held
+    twice: the solver's result and the series written) must fit in memory (ConfigError in the user's keys)."""
+    n = round(cfg.t_final / cfg.output_dt) + 1
+    need = 2 * 8 * n * sum(size + 16 for size in state_sizes)
+    check_memory(need, f"t_final = {cfg.t_final:g} s at output_dt = {cfg.output_dt:g} s saves {n:.3g} samples "
+                       f"of {len(state_sizes)} run(s)", "shorten t_final or raise output_dt")
+
+
 def check_example1(cfg: Example1Config, seed: int) -> None:
-    """Every check that can be made before the run: each design, and x(0) inside its funnel (ConfigError)."""
+    """Every check that can be made before the run: each design, x(0) inside its funnel, the output's size
+    (ConfigError)."""
+    check_output_size(cfg, [Example1Plant.state_size + example1_controller(cfg, sb).layout.size
+                            for sb in cfg.sigma_bars])
     for sb in cfg.sigma_bars:
         ctrl = example1_controller(cfg, sb)
         try:

@@ -39,7 +39,7 @@ import pptc
 from pptc import Status
 from pptc.baselines import AdaptiveDSC, DSCDesign
 from scenarios.config import ConfigError
-from scenarios.paper.ex1 import SolverConfig, output_grid
+from scenarios.paper.ex1 import SolverConfig, check_output_size, output_grid
 from scenarios.registry import RunContext, RunOutput, Scenario
 
 __all__ = [
@@ -376,9 +376,11 @@ def _gain_checks(res: pptc.SimulationResult, i_T: np.ndarray) -> dict:
 
 
 def check_example2(cfg: Example2Config, seed: int) -> None:
-    """Every check that can be made before the run: each controller's design, and x(0) inside its funnel."""
+    """Every check that can be made before the run: each controller's design, x(0) inside its funnel, the
+    output's size."""
     plant = Example2Plant()
     x0 = np.array(cfg.x0)
+    check_output_size(cfg, [plant.state_size + build_controller(name, cfg).layout.size for name in cfg.controllers])
     for name in cfg.controllers:
         ctrl = build_controller(name, cfg)
         try:

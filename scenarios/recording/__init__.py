@@ -1,8 +1,9 @@
 """Rerun recordings of finished runs -- the only module of the project that imports rerun.
 
 A :class:`Recording` is a context manager around one ``rr.RecordingStream`` whose file sink writes a
-temporary file next to the target; leaving the block (normally, on an exception or on Ctrl-C)
-disconnects the stream, which finalises the file (footer included), and renames it into place.
+temporary file next to the target; leaving the block normally disconnects the stream, which finalises the
+file (footer included), and renames it into place; on an exception (Ctrl-C included) the temporary file is
+removed: a recording is complete or absent.
 Time series are sent with the columnar API (``send_columns``), one call per entity, on the timeline
 ``sim_time`` (seconds, stored as a duration).
 """
@@ -34,7 +35,7 @@ def display_available() -> bool:
 
 
 class Recording:
-    """One ``.rrd`` file, written atomically.
+    """One ``.rrd`` file, written atomically (complete or absent).
 
     Parameters
     ----------
@@ -65,10 +66,13 @@ class Recording:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
-        if self.tmp.exists():
-            os.replace(self.tmp, self.path)
+        try:
+            self.rec.flush()
+            self.rec.disconnect()
+            if exc_type is None and self.tmp.exists():
+                os.replace(self.tmp, self.path)
+        finally:  # an error or Ctrl-C while recording: no recording rather than part of one
+            self.tmp.unlink(missing_ok=True)
 
     # ------------------------------------------------------------------ logging helpers
     def static(self, entity: str, archetype) -> None:

@@ -1,0 +1,186 @@
+"""One scenario run into one (staged) run folder: ``config.toml``, ``summary.json``, ``timeseries.npz``,
+``recording.rrd``; and the progress line on the terminal.
+
+:func:`execute` never raises for what happens during the run: an interrupt (Ctrl-C, SIGTERM) at any point
+gives a summary with status ``interrupted`` that lists the files kept; an exception of the run is an
+``internal_error`` with its traceback in the summary. It writes into a folder it owns alone (the command
+line hands it the temporary sibling of :func:`scenarios.folders.run_folder`), so a reader never sees a
+half-written run. An OS error while writing is a :class:`scenarios.folders.FolderError`.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+import time
+import traceback
+from pathlib import Path
+
+from pptc.status import Status
+from scenarios.config import ConfigError, to_dict, to_toml
+from scenarios.folders import FolderError
+from scenarios.registry import RunContext, RunOutput, Scenario
+from scenarios.runfolder import jsonable, versions, write_config, write_summary, write_timeseries
+from scenarios.signals import INTERRUPTS
+
+__all__ = ["COMPILE_NOTICE", "Progress", "base_summary", "controller_of", "execute"]
+
+COMPILE_NOTICE = ("pptc: compiling the run's kernels with numba (the first run after installing or editing pptc; "
+                  "about a minute on 2 cores; later runs load them from numba's cache in a fraction of a second)...")
+
+
+class Progress:
+    """A one-line progress bar on stderr (sim time, real-time factor, ETA) when stderr is a terminal; and, on
+    stderr in any case, a notice when the run has not reported progress ``notice_after`` seconds after it started:
+    numba is compiling the kernels (the first run after installing)."""
+
+    def __init__(self, enabled: bool, delay: float = 2.0, notice_after: float = 3.0):
+        self.enabled = enabled and sys.stderr.isatty()
+        self.start = time.perf_counter()
+        self.delay, self.last, self.shown = delay, 0.0, False
+        self._notice = threading.Timer(notice_after, self._say_compiling) if enabled else None
+        self._reported = False
+        if self._notice is not None:
+            self._notice.daemon = True
+            self._notice.start()
+
+    def _say_compiling(self) -> None:
+        if not self._reported:
+            sys.stderr.write(COMPILE_NOTICE + "\n")
+            sys.stderr.flush()
+
+    def __call__(self, t: float, t_final: float) -> None:
+        if not self._reported:
+            self._reported = True
+            if self._notice is not None:
+                self._notice.cancel()
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        wall = now - self.start
+        if wall < self.delay or now - self.last < 0.2:
+            return
+        self.last, self.shown = now, True
+        frac = min(max(t / t_final, 0.0), 1.0) if t_final > 0 else 1.0
+        rtf = t / wall if wall > 0 else 0.0
+        eta = wall * (1 - frac) / frac if frac > 0 else float("inf")
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r[{bar:<30}] t = {t:8.3f}/{t_final:g} s  x{rtf:6.2f} real time  ETA {eta:6.1f} s ")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        self._reported = True
+        if self._notice is not None:
+            self._notice.cancel()
+        if self.shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def controller_of(cfg) -> str | None:
+    d = to_dict(cfg)
+    if isinstance(d.get("controller"), dict):
+        return d["controller"].get("kind")
+    if "controllers" in d:
+        return ",".join(d["controllers"])
+    return None
+
+
+def base_summary(scenario: Scenario, cfg, seed: int) -> dict:
+    return {"kind": "run", "scenario": scenario.name, "controller": controller_of(cfg), "seed": seed,
+            "versions": versions(), "parameters": jsonable(to_dict(cfg)), "status": Status.RUNNING,
+            "message": "the run started and has not finished", "metrics": {}}
+
+
+def _interrupted(message: str = "") -> RunOutput:
+    what = f"interrupted by {INTERRUPTS.name or 'the user'}"
+    return RunOutput(status=Status.INTERRUPTED, message=message or what, metrics={}, timeseries={})
+
+
+def _simulate(scenario: Scenario, cfg, ctx: RunContext, summary: dict) -> RunOutput:
+    """The scenario's run; whatever it raises becomes a status (an interrupt inside a library included)."""
+    try:
+        return scenario.run(cfg, ctx)
+    except KeyboardInterrupt:
+        return _interrupted(f"interrupted by {INTERRUPTS.name or 'the user'} (the run kept nothing)")
+    except ConfigError as exc:  # a check only the run could make: still the user's input
+        return RunOutput(status=Status.BAD_INPUT, message=str(exc), metrics={}, timeseries={})
+    except Exception as exc:
+        if INTERRUPTS.received is not None:  # e.g. numba's SystemError when Ctrl-C lands in its cache load
+            return _interrupted(f"interrupted by {INTERRUPTS.name} (inside {type(exc).__name__})")
+        summary["traceback"] = traceback.format_exc()
+        return RunOutput(status=Status.INTERNAL_ERROR, message=f"internal error: {type(exc).__name__}: {exc}",
+                         metrics={}, timeseries={})
+
+
+def _sim_time(series: dict) -> float | None:
+    t = series.get("t")
+    return float(t[-1]) if t is not None and len(t) else None
+
+
+def _record(scenario: Scenario, result: RunOutput, folder: Path, label: str, seed: int, spawn: bool,
+            summary: dict) -> None:
+    recorder = scenario.recorder()
+    if recorder is None:
+        return
+    result.extra.setdefault("scenario", scenario.name)
+    try:
+        recorder(result, folder / "recording.rrd", f"{label}-seed{seed}", spawn)
+        summary["recording"] = "recording.rrd"
+    except KeyboardInterrupt:
+        summary.update(status=Status.INTERRUPTED,
+                       message=f"{summary['message']}; interrupted by {INTERRUPTS.name or 'the user'} while "
+                               "writing the recording (none kept)")
+
+
+def _write_results(scenario: Scenario, result: RunOutput, folder: Path, summary: dict, *, label: str, seed: int,
+                   record: bool, spawn: bool) -> None:
+    """The run's time series, then its recording, into ``folder``; an interrupt keeps what is whole."""
+    if not any(len(v) for v in result.timeseries.values()):
+        return  # stopped before the first sample: nothing to keep or record
+    try:
+        write_timeseries(folder, result.timeseries)
+    except KeyboardInterrupt:
+        summary.update(status=Status.INTERRUPTED, message=f"{summary['message']}; interrupted by "
+                       f"{INTERRUPTS.name or 'the user'} while writing the time series (none kept)")
+        return
+    if record:
+        _record(scenario, result, folder, label, seed, spawn, summary)
+
+
+def execute(scenario: Scenario, cfg, folder: Path, *, label: str, seed: int, record: bool, spawn: bool,
+            quiet: bool) -> dict:
+    """Run ``scenario`` with ``cfg`` (already checked) into the empty folder ``folder``; the final summary.
+
+    ``label`` names the run in the recording (the run folder's name). The summary lists the files kept.
+    """
+    summary = base_summary(scenario, cfg, seed)
+    wall0 = time.perf_counter()
+    progress = Progress(enabled=not quiet)
+    try:
+        try:
+            write_config(folder, to_toml(cfg, header=f"pptc run {scenario.name}: fully resolved config (--config "
+                                                      "repeats it)", comments=True))
+            result = _simulate(scenario, cfg, RunContext(quiet=quiet, seed=seed, progress=progress), summary)
+            progress.close()
+            if result.status == Status.INTERRUPTED and INTERRUPTS.received is not None:
+                result.message = result.message.replace("by the user", f"by {INTERRUPTS.name}")
+            summary.update(status=result.status, message=result.message, metrics=result.metrics, table=result.table,
+                           sim_time_s=_sim_time(result.timeseries), wall_time_s=time.perf_counter() - wall0)
+            if result.claims:
+                summary["claims"] = result.claims
+            _write_results(scenario, result, folder, summary, label=label, seed=seed, record=record, spawn=spawn)
+        except KeyboardInterrupt:  # between the steps above
+            summary.update(status=Status.INTERRUPTED,
+                           message=f"interrupted by {INTERRUPTS.name or 'the user'} ({summary['message']})")
+        finally:
+            progress.close()
+        with INTERRUPTS.held(reraise=False):  # the last write always happens; the command still exits 130
+            if INTERRUPTS.received is not None and summary["status"] == Status.RUNNING:
+                summary.update(status=Status.INTERRUPTED, message=f"interrupted by {INTERRUPTS.name}")
+            summary["files"] = sorted([*(n for n in os.listdir(folder) if not n.startswith(".")), "summary.json"])
+            write_summary(folder, summary)
+    except OSError as exc:
+        raise FolderError(f"cannot write {getattr(exc, 'filename', None) or folder}: {exc.strerror or exc}") from None
+    return summary
