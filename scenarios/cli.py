@@ -45,6 +45,17 @@ def _err(prefix: str, text: str) -> None:
 
 
 # ----------------------------------------------------------------------------------------- building a run
+def seed_argument(text: str) -> int:
+    """``--seed``: an integer in [0, 2**63) (numpy's SeedSequence entropy; the sensors' noise streams)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"{value} must be in [0, 2**63)")
+    return value
+
+
 def resolve_config(scenario: Scenario, config_file: str | None, overrides: list[str], controller: str | None):
     """Defaults (or the file), then --controller, then --set; ConfigError on any bad key or value."""
     cfg = load_toml(scenario.config_type, config_file) if config_file else scenario.config_type()
@@ -280,7 +291,7 @@ def add_montecarlo_parser(sub) -> None:
                     "2 = bad input, 130 = interrupted.")
     sp.add_argument("name", help="scenario name: slew, slew3d, track")
     sp.add_argument("--samples", type=int, metavar="N", help="number of samples (default: the config's samples)")
-    sp.add_argument("--seed", type=int, metavar="S", help="campaign seed (default: the config's seed)")
+    sp.add_argument("--seed", type=seed_argument, metavar="S", help="campaign seed (default: the config's seed)")
     sp.add_argument("--workers", type=int, default=1, metavar="W", help="parallel workers (default 1: this process)")
     sp.add_argument("--executor", default="local", metavar="local|dask",
                     help="local: concurrent.futures processes; dask: a Dask cluster (extra [dask])")
@@ -304,13 +315,20 @@ def add_montecarlo_parser(sub) -> None:
     sp.set_defaults(func=cmd_montecarlo)
 
 
-def _rerun_only(args, campaign, out: Path, say) -> int:
-    from scenarios.campaign import CampaignError, check_folder, read_rows, record_sample
+def _check_only(args, campaign) -> None:
+    from scenarios.campaign import CampaignError
+    from scenarios.campaign.batch import check_rerun
 
     if args.only < 0:
         raise CampaignError(f"--only {args.only}: a sample index is >= 0")
     if args.only >= campaign.samples:
         raise CampaignError(f"--only {args.only}: the campaign has samples 0 to {campaign.samples - 1}")
+    check_rerun(campaign)
+
+
+def _rerun_only(args, campaign, out: Path, say) -> int:
+    from scenarios.campaign import check_folder, read_rows, record_sample
+
     check_folder(args.name, campaign, out)
     rows, _ = read_rows(out)
     info = record_sample(args.name, campaign, args.only, out / f"sample-{args.only}", rows.get(args.only),
@@ -326,7 +344,14 @@ def _rerun_only(args, campaign, out: Path, say) -> int:
 
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
-    from scenarios.campaign import CampaignError, check_folder, resolve_campaign, run_campaign, summary_table
+    from scenarios.campaign import (
+        CampaignError,
+        check_campaign,
+        check_folder,
+        resolve_campaign,
+        run_campaign,
+        summary_table,
+    )
     from scenarios.folders import campaign_folder, replace_with_empty
 
     def say(text: str) -> None:
@@ -335,6 +360,11 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 
     try:
         campaign = resolve_campaign(args.name, args.config, args.set or [], args.samples, args.seed)
+        if args.only is not None:
+            _check_only(args, campaign)
+        else:
+            check_campaign(campaign, workers=args.workers, executor=args.executor, batch=args.batch,
+                           scheduler=args.scheduler, record_worst=args.record_worst)
         with campaign_folder(_default_out(args, f"runs/montecarlo-{args.name}"), force=args.force,
                              command=args.command_line) as out:
             if args.force:
@@ -390,7 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
         if single:
             sp.add_argument("--controller", metavar="NAME", help="run this controller (see `pptc compare --help`)")
         sp.add_argument("--out", metavar="DIR", help="output folder")
-        sp.add_argument("--seed", type=int, default=0, help="random seed (sensor noise, dispersions)")
+        sp.add_argument("--seed", type=seed_argument, default=0, help="random seed (sensor noise, dispersions)")
         sp.add_argument("--no-record", action="store_true", help="do not write a Rerun recording")
         if single:
             sp.add_argument("--spawn", action="store_true",

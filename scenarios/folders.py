@@ -246,8 +246,8 @@ def replace_with_empty(path: Path) -> None:
 
 @contextlib.contextmanager
 def campaign_folder(out: str, *, force: bool, command: str) -> Iterator[Path]:
-    """Lock a campaign folder (which grows in place) and yield its path; a folder of another kind is refused,
-    or with ``force`` replaced by an empty one."""
+    """Lock a campaign folder (which grows in place) and yield its path (the campaign creates it once its own
+    checks pass); a folder of another kind is refused, or with ``force`` replaced by an empty one."""
     path = target_path(out)
     with FolderLock(path, command):
         held = _check_kind(path, out, "montecarlo", force)
@@ -255,7 +255,6 @@ def campaign_folder(out: str, *, force: bool, command: str) -> Iterator[Path]:
             replace_with_empty(path)
         try:
             _sweep(path)
-            path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise FolderError(f"cannot write {out}: {_reason(exc)}") from None
         yield path

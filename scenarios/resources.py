@@ -43,5 +43,5 @@ def check_memory(need: float, what: str, fix: str) -> None:
     """
     avail = available_memory()
     if need > MEMORY_FRACTION * avail:
-        raise ConfigError(f"{what}: its time series would need {human_bytes(need)} of memory, and this machine has "
+        raise ConfigError(f"{what}: that needs about {human_bytes(need)} of memory, and this machine has "
                           f"{human_bytes(avail)} available; {fix}")

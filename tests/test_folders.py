@@ -72,6 +72,35 @@ def test_the_value_is_named_in_the_users_key_and_units(tmp_path, capsys):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.parametrize("args, words", [
+    (["--set", "physics.timestep=1e-300"], "physics.timestep must be in [1e-05, 0.05] s"),
+    (["--set", "reference.angle_deg=1e308"], "reference.angle_deg must be within ±360°"),
+    (["--set", "margin_target=1.0"], "margin_target must be < 1"),
+])
+def test_values_that_can_never_work_are_refused(tmp_path, capsys, args, words):
+    code, _, err = run_cli(capsys, "run", "slew", "--out", str(tmp_path / "o"), *SHORT, *args)
+    assert code == 2 and words in err and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("seed", ["-1", str(2**64), "abc"])
+def test_a_seed_out_of_range_is_a_usage_error(tmp_path, capsys, seed):
+    with pytest.raises(SystemExit) as exit_info:  # argparse: usage and exit 2
+        main(["run", "slew", "--out", str(tmp_path / "o"), "--seed", seed])
+    assert exit_info.value.code == 2 and "argument --seed" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--samples", "100000000"], "samples = 100000000 rows held"), (["--workers", "5000"], "--workers 5000 starts"),
+    (["--batch", "0"], "--batch (0) must be >= 1"), (["--executor", "nope"], "--executor 'nope' is not allowed"),
+    (["--only", "-1"], "--only -1"), (["--only", "7"], "the campaign has samples 0 to 1"),
+])
+def test_a_refused_campaign_creates_no_folder(tmp_path, capsys, args, words):
+    out = tmp_path / "mc"
+    code, _, err = run_cli(capsys, "montecarlo", "slew", "--samples", "2", "--out", str(out), *args)
+    assert code == 2 and words in err and not out.exists()
+
+
 def test_a_foreign_folder_is_refused_unless_forced(tmp_path, capsys):
     out = tmp_path / "mine"
     out.mkdir()

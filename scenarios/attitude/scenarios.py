@@ -251,14 +251,17 @@ class SlewConfig:
     def _check_ranges(self) -> None:
         if not self.t_final > 0:
             raise ValueError(f"t_final must be > 0, got {self.t_final}")
-        if not self.physics.timestep > 0:
-            raise ValueError(f"physics.timestep must be > 0, got {self.physics.timestep}")
+        if not 1e-5 <= self.physics.timestep <= 0.05:
+            raise ValueError(f"physics.timestep must be in [1e-05, 0.05] s (the panels' modes need steps well below "
+                             f"their periods; below 10 µs a slew would take days), got {self.physics.timestep}")
         p, h = self.control.period, self.physics.timestep
         if not 1e-3 - 1e-12 <= p <= 0.1 + 1e-12:
             raise ValueError(f"control.period must be in [0.001, 0.1] s, got {p}")
         if abs(p / h - round(p / h)) > 1e-9 or round(p / h) < 1:
             raise ValueError(f"control.period must be a whole multiple of physics.timestep={h}, got {p}")
         r = self.reference
+        if not abs(r.angle_deg) <= 360.0:
+            raise ValueError(f"reference.angle_deg must be within ±360°, got {r.angle_deg}")
         if len(r.scan_amplitude_deg) != 2 or len(r.scan_frequency) != 2:
             raise ValueError("reference.scan_amplitude_deg and reference.scan_frequency must have 2 entries (y, z)")
         if len(r.axis) != 3 or not np.linalg.norm(r.axis) > 0:
@@ -390,7 +393,7 @@ def _check_log_size(cfg: SlewConfig, steps: int, params: list[SatelliteParams], 
     # the loop's buffers, then the named series and the .npz written from them: about twice the buffers
     need = 2 * 8 * steps * (SHARED_COLUMNS + len(params) * per_sat)
     check_memory(need, f"t_final = {cfg.t_final:g} s at control.period = {cfg.control.period:g} s logs {steps:.3g} "
-                       "control steps", "shorten t_final or lengthen control.period")
+                       "control steps of time series", "shorten t_final or lengthen control.period")
 
 
 def _check_start(cfg, controller, guidance, initial_sigma_BN, n) -> None:

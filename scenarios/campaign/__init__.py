@@ -26,7 +26,14 @@ from scenarios.campaign.config import (
     resolve_campaign,
     write_campaign_file,
 )
-from scenarios.campaign.folder import ROWS_FILE, check_folder, read_rows, record_sample, run_campaign
+from scenarios.campaign.folder import (
+    ROWS_FILE,
+    check_campaign,
+    check_folder,
+    read_rows,
+    record_sample,
+    run_campaign,
+)
 from scenarios.campaign.sampling import Sample, draw_sample, nominal_spacecraft
 from scenarios.campaign.statistics import summarize, summary_table
 
@@ -40,6 +47,7 @@ __all__ = [
     "MonteCarloConfig",
     "Sample",
     "campaign_header",
+    "check_campaign",
     "check_folder",
     "draw_sample",
     "nominal_spacecraft",

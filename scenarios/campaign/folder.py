@@ -20,11 +20,12 @@ from scenarios.campaign.sampling import draw_sample, nominal_spacecraft
 from scenarios.campaign.statistics import severity, summarize
 from scenarios.config import ConfigError, load_toml, to_dict, to_toml
 from scenarios.folders import run_folder
+from scenarios.resources import check_memory
 from scenarios.runfolder import jsonable, versions, write_config, write_summary
 from scenarios.signals import INTERRUPTS
 
-__all__ = ["ROWS_FILE", "check_against_nominal", "check_folder", "max_relative_difference", "read_rows",
-           "record_sample", "run_campaign"]
+__all__ = ["ROWS_FILE", "check_against_nominal", "check_campaign", "check_folder", "max_relative_difference",
+           "read_rows", "record_sample", "run_campaign"]
 
 ROWS_FILE = "samples.jsonl"
 
@@ -154,18 +155,11 @@ def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, work
     """
     say = say or (lambda text: None)
     out = Path(out)
-    check_executor(executor)
-    if workers < 1 or batch < 1:
-        raise CampaignError(f"--workers ({workers}) and --batch ({batch}) must be >= 1")
+    check_campaign(campaign, workers=workers, executor=executor, batch=batch, scheduler=scheduler,
+                   record_worst=record_worst)
     check_folder(name, campaign, out)
     rows, good = read_rows(out)
     pending = [i for i in range(campaign.samples) if i not in rows]
-    nominal = nominal_spacecraft(campaign.scenario)
-    check_against_nominal(campaign, nominal)
-    if record_worst:
-        check_rerun(campaign)
-    for i in pending:  # every draw is checked before anything runs
-        draw_sample(campaign, i, nominal)
     out.mkdir(parents=True, exist_ok=True)
     write_config(out, to_toml(campaign, header=campaign_header(name), comments=True))
     path = out / ROWS_FILE
@@ -205,6 +199,36 @@ def _record_worst(name: str, campaign: MonteCarloConfig, out: Path, rows: dict, 
                               "(not kept)"
     with INTERRUPTS.held(reraise=False):
         write_summary(out, summary)
+
+
+def check_campaign(campaign: MonteCarloConfig, *, workers: int = 1, executor: str = "local",
+                   batch: int = DEFAULT_BATCH, scheduler: str | None = None, record_worst: bool = False) -> None:
+    """Every check of a campaign that can be made before its folder is touched: the execution options, the
+    memory it will hold, the dispersions against the nominal spacecraft, and every draw (CampaignError or
+    ConfigError)."""
+    check_executor(executor)
+    if workers < 1 or batch < 1:
+        raise CampaignError(f"--workers ({workers}) and --batch ({batch}) must be >= 1")
+    _check_size(campaign, workers, executor, scheduler)
+    nominal = nominal_spacecraft(campaign.scenario)
+    check_against_nominal(campaign, nominal)
+    if record_worst:
+        check_rerun(campaign)
+    for i in range(campaign.samples):  # every draw is checked before anything runs
+        draw_sample(campaign, i, nominal)
+
+
+ROW_BYTES = 20 * 1024  # a row held in memory (7.5 KiB measured as a dict) and its share of the summary's work
+WORKER_BYTES = 300 * 1024**2  # a local worker process: numpy, numba's kernels, MuJoCo, one batch's model
+
+
+def _check_size(campaign: MonteCarloConfig, workers: int, executor: str, scheduler: str | None) -> None:
+    """What the campaign will hold in this machine's memory, checked before it starts (ConfigError)."""
+    check_memory(campaign.samples * ROW_BYTES, f"samples = {campaign.samples} rows held while the campaign runs",
+                 "run fewer samples per campaign folder")
+    if scheduler is None:  # the workers run on this machine
+        check_memory(workers * WORKER_BYTES, f"--workers {workers} starts {workers} processes of about "
+                                             f"{WORKER_BYTES >> 20} MiB each", "use fewer workers")
 
 
 def _run_jobs(campaign: MonteCarloConfig, out: Path, rows: dict, base: dict, batches, n_pending: int,
