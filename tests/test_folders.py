@@ -206,6 +206,13 @@ def test_show_prints_a_comparison_and_a_campaign(tmp_path, capsys):
     assert code == 0 and "pptc" in text and "mrp-feedback" in text and "err@T" in text
 
 
+def test_compare_where_every_controller_refuses_is_bad_input(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    code, _, err = run_cli(capsys, "compare", "slew", "--out", str(out), *SHORT, "--set", 'spacecraft.file="nope.toml"')
+    assert code == 2 and "every controller refuses" in err and "spacecraft.file = 'nope.toml'" in err
+    assert not out.exists()
+
+
 def test_compare_lists_a_refused_controller_and_runs_the_others(tmp_path, capsys):
     out = tmp_path / "cmp"
     code, text, err = run_cli(capsys, "compare", "slew", "--out", str(out), *SHORT, "--no-record",
