@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import shutil
 import subprocess
@@ -29,8 +30,6 @@ DEFAULT_BATCH = 50  # the campaign's default --batch (scenarios.campaign.batch.D
 
 
 def _display() -> bool:
-    import os
-
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
@@ -126,14 +125,15 @@ def cmd_run(args) -> int:
     cfg = resolve_config(scenario, args.config, args.set or [], args.controller)
     check_run(scenario, cfg, args.seed)
     out = _default_out(args, f"runs/{args.name}")
+    path = target_path(out)
     with run_folder(out, "run", force=args.force, command=args.command_line) as folder:
-        summary = execute(scenario, cfg, folder, label=target_path(out).name, seed=args.seed,
+        summary = execute(scenario, cfg, folder, label=path.name, seed=args.seed,
                           record=not args.no_record, spawn=args.spawn, quiet=args.quiet)
     if summary["status"] in (Status.BAD_INPUT, Status.INTERNAL_ERROR):
         _err(args.prefix, summary["message"] + (f" (details in {Path(out) / 'summary.json'})"
                                                  if summary["status"] == Status.INTERNAL_ERROR else ""))
     else:
-        _report(summary, target_path(out), args.quiet)
+        _report(summary, path, args.quiet)
     return _exit_code(summary["status"])
 
 
@@ -151,6 +151,7 @@ def cmd_compare(args) -> int:
     if len(refused) == len(cfgs):
         raise ConfigError("every controller refuses this config: " + "; ".join(f"{k}: {m}" for k, m in refused.items()))
     out = _default_out(args, f"runs/compare-{args.name}")
+    folder_out = target_path(out)
     with run_folder(out, "compare", force=args.force, command=args.command_line) as folder:
         rows, statuses = _run_controllers(args, scenario, {k: c for k, c in cfgs.items() if k not in refused}, folder)
         statuses |= dict.fromkeys(refused, Status.BAD_INPUT)
@@ -161,7 +162,7 @@ def cmd_compare(args) -> int:
             atomic_write_bytes(folder / "comparison.json", (json.dumps(jsonable(comparison), indent=2) + "\n").encode())
     if not args.quiet:
         print(table)
-        print(f"comparison: {target_path(out) / 'comparison.json'}")
+        print(f"comparison: {folder_out / 'comparison.json'}")
     if Status.INTERRUPTED in statuses.values():
         return EXIT_INTERRUPTED
     return EXIT_OK if all(Status(st).finished for k, st in statuses.items() if k not in refused) else EXIT_FAILED
@@ -376,7 +377,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
                 return _rerun_only(args, campaign, out, say)
             summary = run_campaign(args.name, campaign, out, workers=args.workers, executor=args.executor,
                                    batch=args.batch, scheduler=args.scheduler, record_worst=args.record_worst,
-                                   say=say, command=args.command_line)
+                                   say=say, command=args.command_line, checked=True)
     except CampaignError as exc:
         raise ConfigError(str(exc)) from None
     say(summary_table(summary))

@@ -34,13 +34,13 @@ from pathlib import Path
 
 from scenarios.signals import INTERRUPTS
 
-__all__ = ["KINDS", "FolderError", "FolderLock", "campaign_folder", "folder_kind", "read_json", "replace_with_empty",
-           "run_folder", "target_path"]
+__all__ = ["KINDS", "UMASK", "FolderError", "FolderLock", "campaign_folder", "folder_kind", "read_json",
+           "replace_with_empty", "run_folder", "target_path"]
 
 KINDS = ("run", "compare", "montecarlo", "montecarlo-sample")
 STAGING = ".pptc-"  # the infix of a run's temporary sibling: .NAME.pptc-XXXXXX
-_UMASK = os.umask(0)
-os.umask(_UMASK)
+UMASK = os.umask(0)  # read once (setting it is the only way to read it): the modes new files and folders get
+os.umask(UMASK)
 
 
 class FolderError(Exception):
@@ -207,6 +207,13 @@ def _swap_in(staging: Path, path: Path) -> None:
     shutil.rmtree(staging, ignore_errors=True)
 
 
+def _new_staging(path: Path) -> Path:
+    """An empty temporary sibling of ``path``, with the permissions of a folder made by mkdir (not mkdtemp's 0700)."""
+    staging = Path(tempfile.mkdtemp(prefix=f".{path.name}{STAGING}", dir=path.parent))
+    os.chmod(staging, 0o777 & ~UMASK)
+    return staging
+
+
 @contextlib.contextmanager
 def run_folder(out: str, kind: str, *, force: bool, command: str) -> Iterator[Path]:
     """Lock ``out``, refuse a folder of another kind (unless ``force``), and yield an empty temporary sibling to
@@ -216,8 +223,7 @@ def run_folder(out: str, kind: str, *, force: bool, command: str) -> Iterator[Pa
         _check_kind(path, out, kind, force)
         try:
             _sweep(path)
-            staging = Path(tempfile.mkdtemp(prefix=f".{path.name}{STAGING}", dir=path.parent))
-            os.chmod(staging, 0o777 & ~_UMASK)
+            staging = _new_staging(path)
         except OSError as exc:
             raise FolderError(f"cannot write {out}: {_reason(exc)}") from None
         try:
@@ -236,8 +242,7 @@ def run_folder(out: str, kind: str, *, force: bool, command: str) -> Iterator[Pa
 def replace_with_empty(path: Path) -> None:
     """Replace ``path`` by an empty folder (``--force`` on a folder that holds something else)."""
     try:
-        staging = Path(tempfile.mkdtemp(prefix=f".{path.name}{STAGING}", dir=path.parent))
-        os.chmod(staging, 0o777 & ~_UMASK)
+        staging = _new_staging(path)
         with INTERRUPTS.held():
             _swap_in(staging, path)
     except OSError as exc:

@@ -181,6 +181,17 @@ def _design_vector(kinds, specs, gains: np.ndarray, scalars: np.ndarray) -> np.n
     return _frozen(np.concatenate([k, sp.ravel(), np.asarray(gains, dtype=float).ravel(), scalars]))
 
 
+@njit(**_OPTS)
+def _chain_signals_into(row, j, z, omega, state, m):
+    """The signals both chain controllers log first, for satellite j: z (3, 2), omega (3, 1), theta_hat (3, 2)
+    (theta_hat is the state block after alpha_c in both layouts)."""
+    for i in range(3):
+        k = 3 * j + i
+        row[2 * i], row[2 * i + 1] = z[k, 0], z[k, 1]
+        row[6 + i] = omega[k, 0]
+        row[9 + 2 * i], row[10 + 2 * i] = state[m + 2 * k], state[m + 2 * k + 1]
+
+
 @njit(cache=True, error_model="numpy")
 def pptc_kernel(t, dt, est, ref, model, design, state, cmd, sig):
     """The proposed law (:func:`pptc._law.law_into`) on the three chains of every satellite, exponential Euler
@@ -205,13 +216,11 @@ def pptc_kernel(t, dt, est, ref, model, design, state, cmd, sig):
              scal[C_BAR], scal[D], False, u, deriv, decay, e, z, omega, alpha, varphi, lam)
     exp_euler_into(state, deriv, decay, dt)
     torques_all(est, err, u, model, cmd)
-    for j in range(n_sat):  # signals: z (3, 2), omega (3, 1), theta_hat (3, 2), gamma_hat (3, 1), r, u, σ₁, σ₂
+    for j in range(n_sat):  # signals: z, omega, theta_hat, then gamma_hat (3, 1), r, u, σ₁, σ₂
         row = sig[j]
+        _chain_signals_into(row, j, z, omega, state, m)
         for i in range(3):
             k = 3 * j + i
-            row[2 * i], row[2 * i + 1] = z[k, 0], z[k, 1]
-            row[6 + i] = omega[k, 0]
-            row[9 + 2 * i], row[10 + 2 * i] = state[m + 2 * k], state[m + 2 * k + 1]
             row[15 + i] = state[3 * m + k]
             row[18 + i] = state[o_r + k]
             row[21 + i] = u[k]
@@ -281,13 +290,11 @@ def dsc_kernel(t, dt, est, ref, model, design, state, cmd, sig):
                  u, deriv, decay, e, z, omega, alpha, varphi, lam)
     exp_euler_into(state, deriv, decay, dt)
     torques_all(est, err, u, model, cmd)
-    for j in range(n_sat):  # signals: z (3, 2), omega (3, 1), theta_hat (3, 2), r, u
+    for j in range(n_sat):  # signals: z, omega, theta_hat, then r (3,), u (3,)
         row = sig[j]
+        _chain_signals_into(row, j, z, omega, state, m)
         for i in range(3):
             k = 3 * j + i
-            row[2 * i], row[2 * i + 1] = z[k, 0], z[k, 1]
-            row[6 + i] = omega[k, 0]
-            row[9 + 2 * i], row[10 + 2 * i] = state[m + 2 * k], state[m + 2 * k + 1]
             row[15 + i] = state[o_r + k]
             row[18 + i] = u[k]
 

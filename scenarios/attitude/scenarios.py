@@ -239,7 +239,7 @@ class SlewConfig:
     margin_target: float = 0.1  # target: funnel_margin_min
 
     def __post_init__(self):
-        for section in ("", "physics", "control", "reference", "controller", "uncertainty"):
+        for section in ("", "physics", "control", "reference", "uncertainty"):  # the controller checks itself
             obj = getattr(self, section) if section else self
             for f in dataclasses.fields(obj):
                 v = getattr(obj, f.name)
@@ -276,8 +276,6 @@ class SlewConfig:
             raise ValueError(f"t_final must be > controller.T = {c.T}, got {self.t_final}")
         if r.profile == "smooth" and not 0 < r.duration <= c.T:
             raise ValueError(f"reference.duration must be in (0, controller.T = {c.T}], got {r.duration}")
-        if len(c.varsigma_z) != 2 or len(c.iota_theta) != 2:
-            raise ValueError("controller.varsigma_z and controller.iota_theta must have 2 entries (x1 and x2 steps)")
         if not self.precision_deg > 0:
             raise ValueError(f"precision_deg must be > 0, got {self.precision_deg}")
         if not self.margin_target < 1:

@@ -123,7 +123,8 @@ def check_against_nominal(campaign: MonteCarloConfig, nominal: SatelliteParams) 
 
 def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, workers: int = 1,
                  executor: str = "local", batch: int = DEFAULT_BATCH, scheduler: str | None = None,
-                 record_worst: bool = False, say: Callable[[str], None] | None = None, command: str = "") -> dict:
+                 record_worst: bool = False, say: Callable[[str], None] | None = None, command: str = "",
+                 checked: bool = False) -> dict:
     """Run (or resume) a campaign into the folder ``out``; returns the final summary (also on disk).
 
     Parameters
@@ -147,6 +148,9 @@ def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, work
         Progress lines go here (None: silent).
     command : str
         The command line, written into the lock of the worst sample's folder.
+    checked : bool
+        The caller has already run :func:`check_campaign` with these arguments (its draws take about 0.5 ms
+        per sample): skip it here.
 
     Raises
     ------
@@ -155,8 +159,9 @@ def run_campaign(name: str, campaign: MonteCarloConfig, out: str | Path, *, work
     """
     say = say or (lambda text: None)
     out = Path(out)
-    check_campaign(campaign, workers=workers, executor=executor, batch=batch, scheduler=scheduler,
-                   record_worst=record_worst)
+    if not checked:
+        check_campaign(campaign, workers=workers, executor=executor, batch=batch, scheduler=scheduler,
+                       record_worst=record_worst)
     check_folder(name, campaign, out)
     rows, good = read_rows(out)
     pending = [i for i in range(campaign.samples) if i not in rows]

@@ -186,18 +186,26 @@ def run_example1(cfg: Example1Config, ctx: RunContext) -> RunOutput:
             series[f"{key}/{name}"] = arr
         if res.status == Status.INTERRUPTED:
             break
-    bad = [s for s in statuses if s[1] != Status.COMPLETED]
-    status = bad[0][1] if bad else Status.COMPLETED
+    status = first_failure(statuses)
     message = "; ".join(f"sigma_bar={k}: {m}" for k, _, m in statuses)
     comparison = _ex1_comparison(metrics, cfg)
     return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
                      table=_ex1_table(metrics, cfg) + "\n" + comparison, claims=comparison, extra={"T": cfg.T})
 
 
-def _ex1_table(metrics: dict, cfg: Example1Config) -> str:
-    def f(v, fmt):
-        return "-" if v is None else format(v, fmt)
+def first_failure(statuses: list[tuple]) -> Status:
+    """The status of a run of several cases ``(name, status, message)``: the first that did not complete."""
+    bad = [s for s in statuses if s[1] != Status.COMPLETED]
+    return bad[0][1] if bad else Status.COMPLETED
 
+
+def dash(v, fmt: str) -> str:
+    """A table cell: the number formatted, or '-' where the run has none."""
+    return "-" if v is None else format(v, fmt)
+
+
+def _ex1_table(metrics: dict, cfg: Example1Config) -> str:
+    f = dash
     head = (f"{'sigma_bar':>9} {'x(T)':>11} {'max|x|/rho':>10} {'x(10s)':>11} {'u(0)':>8} {'max|u|':>8}"
             f" {'int u^2':>9} {'paper':>7} {'theta_hat(10s)':>14}")
     lines = [f"Example 1 (T = {cfg.T} s, horizon {cfg.t_final:g} s, energy = int_0^{cfg.t_final:g} u^2 dt)", head]

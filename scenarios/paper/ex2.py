@@ -39,7 +39,7 @@ import pptc
 from pptc import Status
 from pptc.baselines import AdaptiveDSC, DSCDesign
 from scenarios.config import ConfigError
-from scenarios.paper.ex1 import SolverConfig, check_output_size, output_grid
+from scenarios.paper.ex1 import SolverConfig, check_output_size, dash, first_failure, output_grid
 from scenarios.registry import RunContext, RunOutput, Scenario
 
 __all__ = [
@@ -424,8 +424,7 @@ def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
             series[f"{name}/{col}"] = np.asarray(arr)
         if res.status == Status.INTERRUPTED:
             break
-    bad = [s for s in statuses if s[1] != Status.COMPLETED]
-    status = bad[0][1] if bad else Status.COMPLETED
+    status = first_failure(statuses)
     message = "; ".join(f"{n}: {m}" for n, _, m in statuses)
     claims = comparison_paragraph(metrics, cfg)  # T, rho_T and the solver are in summary.json "parameters"
     return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
@@ -434,10 +433,7 @@ def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
 
 def comparison_table(metrics: dict, cfg: Example2Config) -> str:
     """The comparison table, one row per controller that ran."""
-
-    def f(v, fmt):
-        return "-" if v is None else format(v, fmt)
-
+    f = dash
     head = (f"{'controller':<26} {'e(T)':>11} {'max|e|/rho':>10} {'max|e|,t>=T':>11} {'max|e|,15-20':>12}"
             f" {'max|w1|,15-20':>13} {'|u(0)|':>8} {'max|u|':>8} {'int u^2':>9} {'status':>9}")
     lines = [f"Example 2 (T = {cfg.T:g} s, horizon {cfg.t_final:g} s, rho_T = {cfg.rho_T:g}; solver "
