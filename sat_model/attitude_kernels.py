@@ -19,8 +19,10 @@ __all__ = [
     "mrp_subtract_into",
     "mrp_to_dcm_into",
     "principal_angle3",
+    "quat_conj_multiply_into",
     "quat_multiply_into",
     "quat_to_mrp_into",
+    "quat_to_rotation_vector_into",
     "rotation_vector_to_quat_into",
 ]
 
@@ -141,3 +143,23 @@ def rotation_vector_to_quat_into(phi, out):
     out[0] = math.cos(half)
     for i in range(3):
         out[i + 1] = sinc * phi[i]
+
+
+@njit(**_OPTS)
+def quat_conj_multiply_into(p, q, out):
+    """p* ⊗ q (the rotation from frame p to frame q, in p's axes); out must not alias p or q."""
+    out[0] = p[0] * q[0] + (p[1] * q[1] + p[2] * q[2] + p[3] * q[3])
+    out[1] = p[0] * q[1] - q[0] * p[1] - (p[2] * q[3] - p[3] * q[2])
+    out[2] = p[0] * q[2] - q[0] * p[2] - (p[3] * q[1] - p[1] * q[3])
+    out[3] = p[0] * q[3] - q[0] * p[3] - (p[1] * q[2] - p[2] * q[1])
+
+
+@njit(**_OPTS)
+def quat_to_rotation_vector_into(q, out):
+    """Rotation vector φ (|φ| ≤ π) of a unit quaternion (the short way: q and −q give the same φ)."""
+    sign = -1.0 if q[0] < 0.0 else 1.0
+    w = sign * q[0]
+    s = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    scale = 2.0 * math.atan2(s, w) / s if s > 1e-8 else 2.0 / w * (1.0 - s * s / (3.0 * w * w))
+    for i in range(3):
+        out[i] = sign * scale * q[i + 1]

@@ -316,25 +316,63 @@ class ReactionWheels:
 
 @dataclass(frozen=True)
 class StarTracker:
-    """Attitude sensor: measured ``q_BN`` is the true one rotated by a white-noise rotation vector
-    of ``noise_std`` rad (1σ, per body axis)."""
+    """Attitude sensor, sampled every ``period`` s (at t = 0, period, 2·period, …).
 
-    noise_std: float = 0.0
+    A sample is the true attitude rotated by a white-noise rotation vector in B,
+    δφ = σ_c (n₁ e₁ + n₂ e₂) + σ_a n₃ b (b the boresight, e₁ ⟂ e₂ ⟂ b, n standard normal), so its
+    covariance is R = σ_c² (I − b bᵀ) + σ_a² b bᵀ. The sample is delivered ``latency`` s after it was
+    taken, with its time stamp; no sample is taken at a time inside an outage window [start, end).
+    """
+
+    boresight_B: Vec3 = (1.0, 0.0, 0.0)  # unit, B frame
+    cross_boresight_std: float = 0.0  # rad, σ_c, 1σ about each axis across the boresight
+    about_boresight_std: float = 0.0  # rad, σ_a, 1σ about the boresight (roll)
+    period: float = 0.1  # s, time between samples
+    latency: float = 0.0  # s, delivery delay (< period)
+    outages: tuple[tuple[float, float], ...] = ()  # s, (start, end) windows without samples
 
     def __post_init__(self) -> None:
-        _set(self, "noise_std", v.nonnegative("sensors.star_tracker.noise_std", self.noise_std))
+        _set(self, "boresight_B", v.unit_vector("sensors.star_tracker.boresight_B", self.boresight_B))
+        for name in ("cross_boresight_std", "about_boresight_std", "latency"):
+            _set(self, name, v.nonnegative(f"sensors.star_tracker.{name}", getattr(self, name)))
+        _set(self, "period", v.positive("sensors.star_tracker.period", self.period))
+        if not self.latency < self.period:
+            raise ValueError(f"sensors.star_tracker.latency must be < period = {self.period:g} s (one sample in "
+                             f"flight at a time), got {self.latency:g} s")
+        windows = []
+        for i, w in enumerate(self.outages):
+            a, b = v.vector(f"sensors.star_tracker.outages[{i}]", w, 2)
+            if not 0.0 <= a < b:
+                raise ValueError(f"sensors.star_tracker.outages[{i}] must be [start, end] with 0 <= start < end "
+                                 f"(s), got {[a, b]}")
+            windows.append((a, b))
+        _set(self, "outages", tuple(windows))
+
+    @property
+    def noisy(self) -> bool:
+        return self.cross_boresight_std > 0.0 or self.about_boresight_std > 0.0
 
 
 @dataclass(frozen=True)
 class Gyro:
-    """Rate sensor: ``omega_meas_B = omega_BN_B + bias_B + white noise`` of ``noise_std`` rad/s (1σ)."""
+    """Rate-integrating gyro (Farrenkopf's model): over each sample interval Δt it reports the mean rate
+    plus bias and noise, ω̃ = Δθ/Δt + (β_k + β_{k+1})/2 + (σ_v²/Δt + σ_u²Δt/12)^{1/2} n_v, with the bias
+    a random walk β_{k+1} = β_k + σ_u Δt^{1/2} n_u that starts at β₀ = ``bias_B`` + a draw per satellite,
+    uniform in ±``initial_bias_max`` per axis."""
 
-    noise_std: float = 0.0
-    bias_B: Vec3 = (0.0, 0.0, 0.0)
+    angle_random_walk: float = 0.0  # rad/√s, σ_v
+    rate_random_walk: float = 0.0  # rad/s^(3/2), σ_u, of the bias
+    bias_B: Vec3 = (0.0, 0.0, 0.0)  # rad/s, the fixed part of the initial bias, B frame
+    initial_bias_max: float = 0.0  # rad/s, per axis: the drawn part of the initial bias is uniform in ±this
 
     def __post_init__(self) -> None:
-        _set(self, "noise_std", v.nonnegative("sensors.gyro.noise_std", self.noise_std))
+        for name in ("angle_random_walk", "rate_random_walk", "initial_bias_max"):
+            _set(self, name, v.nonnegative(f"sensors.gyro.{name}", getattr(self, name)))
         _set(self, "bias_B", v.vector("sensors.gyro.bias_B", self.bias_B))
+
+    @property
+    def noisy(self) -> bool:
+        return self.angle_random_walk > 0.0 or self.rate_random_walk > 0.0 or self.initial_bias_max > 0.0
 
 
 @dataclass(frozen=True)

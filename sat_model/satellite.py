@@ -40,7 +40,7 @@ from sat_model.actuators import applied_torque_into, apply_into, command_into
 from sat_model.attitude import mrp_to_quat, quat_to_dcm, quat_to_mrp
 from sat_model.mjcf import PhysicsOptions, build_mjcf, prefix
 from sat_model.params import SatelliteParams
-from sat_model.sensors import SensorNoise, sense_into
+from sat_model.sensors import SensorSuite, sense_into
 
 __all__ = ["BatchArrays", "Satellite", "SatelliteBatch", "SensorReadings", "SimulationDiverged", "read_state_into"]
 
@@ -79,22 +79,23 @@ class BatchArrays(NamedTuple):
     dist_freq: np.ndarray  # (N,)
     dist_phase: np.ndarray  # (N, 3)
     dist_varies: bool
-    gyro_bias: np.ndarray  # (N, 3)
-    st_std: np.ndarray  # (N,)
-    gyro_std: np.ndarray  # (N,)
+    sensors: SensorSuite  # the star trackers' and gyros' parameters, state and noise
 
 
 @dataclass(frozen=True)
 class SensorReadings:
     """One sample of the star tracker and gyro.
 
-    ``q_BN`` (scalar first) and ``omega_BN_B`` (rad/s) have shape ``(N, 4)`` / ``(N, 3)`` for a
-    batch and ``(4,)`` / ``(3,)`` for a single satellite; ``t`` is the simulation time (s).
+    ``q_BN`` (scalar first: the last star-tracker sample delivered) and ``omega_BN_B`` (rad/s: the gyro) have
+    shape ``(N, 4)`` / ``(N, 3)`` for a batch and ``(4,)`` / ``(3,)`` for a single satellite; ``t`` is the
+    simulation time (s); ``star_tracker_time`` (s) is the time stamp of a star-tracker sample delivered with
+    this one, NaN when none was.
     """
 
     t: float
     q_BN: np.ndarray
     omega_BN_B: np.ndarray
+    star_tracker_time: np.ndarray | float
 
     @property
     def sigma_BN(self) -> np.ndarray:
@@ -285,10 +286,9 @@ class SatelliteBatch:
         self._dist_phase = np.array([d.phase for d in dist])
         self._dist_varies = bool(np.any(self._dist_amp != 0.0))
         self._per_step = self._has_wheels or self._dist_varies
-        st = [p.sensors for p in self.params]
-        self._st_std = np.array([s.star_tracker.noise_std for s in st])
-        self._gyro_std = np.array([s.gyro.noise_std for s in st])
-        self._gyro_bias = np.array([s.gyro.bias_B for s in st], dtype=float).reshape(n, 3)
+        self.sensors = SensorSuite([p.sensors for p in self.params],
+                                   streams=[i if p.sensors.stream is None else p.sensors.stream
+                                            for i, p in enumerate(self.params)])
         self._mq = np.zeros(self.model.nv)
 
     # ------------------------------------------------------------------------------------------------------
@@ -367,11 +367,8 @@ class SatelliteBatch:
         self._tau_cmd = np.zeros((n, 3))
         self._u_cmd = np.zeros((n, w))
         self._u_applied = np.zeros((n, w))
-        self.noise = SensorNoise(
-            seeds=[pp.sensors.seed for pp in self.params],
-            streams=[i if pp.sensors.stream is None else pp.sensors.stream for i, pp in enumerate(self.params)],
-            noisy=(self._st_std > 0.0) | (self._gyro_std > 0.0),
-        )
+        self.sensors.reset()
+        self._sensor_k, self._sensor_state, self._sensor_q = 0, self.sensors.initial_state(), np.zeros((n, 4))
         self._warnings0 = d.warning.number[_BAD_STATE_WARNINGS].tobytes()
         self._apply(d.time)
         self._dirty = True
@@ -545,14 +542,20 @@ class SatelliteBatch:
     # ------------------------------------------------------------------------------------------------------
     # sensors and files
 
-    def read_sensors(self) -> SensorReadings:
-        """Star tracker and gyro readings now (each call draws fresh noise)."""
+    def read_sensors(self, dt: float) -> SensorReadings:
+        """The sensors' next sample, the k-th call since :meth:`reset` being sample k of period ``dt`` s (the gyro
+        integrates over the time since the previous call, which should be ``dt``; the star tracker's period and
+        latency must be whole multiples of ``dt``)."""
         n = self.n
-        q, om, ws = np.empty((n, 4)), np.empty((n, 3)), np.empty((n, self.n_wheels))
+        om, ws, qt, wt, info = (np.empty((n, 3)), np.empty((n, self.n_wheels)), np.empty((n, 4)), np.empty((n, 3)),
+                                np.empty((n, 2)))
         d = self.data
-        sense_into(d.qpos, d.qvel, self._iq_quat, self._iv_rot, self._iv_wheel, self._gyro_bias, self._st_std,
-                   self._gyro_std, self.noise.block(1)[0], q, om, ws)
-        return SensorReadings(t=self.time, q_BN=q, omega_BN_B=om)
+        sense_into(self._sensor_k, float(dt), d.qpos, d.qvel, self._iq_quat, self._iv_rot, self._iv_wheel,
+                   self.sensors.st_f, self.sensors.schedule(dt), self.sensors.outages, self.sensors.gyro_f,
+                   self.sensors.block(1)[0], self._sensor_state, self._sensor_q, info, om, ws, qt, wt)
+        self._sensor_k += 1
+        stamp = np.where(info[:, 0] > 0, info[:, 1], np.nan)
+        return SensorReadings(t=self.time, q_BN=self._sensor_q.copy(), omega_BN_B=om, star_tracker_time=stamp)
 
     def arrays(self) -> BatchArrays:
         """MuJoCo's arrays, the satellites' addresses in them and their parameters, for compiled code."""
@@ -564,7 +567,7 @@ class SatelliteBatch:
             G_pinv=self._G_pinv, wheel_torque_limit=self._wheel_torque_limit, wheel_speed_limit=self._wheel_speed_limit,
             wheel_spin_inertia=self._wheel_spin_inertia, dist_const=self._dist_const, dist_amp=self._dist_amp,
             dist_freq=self._dist_freq, dist_phase=self._dist_phase, dist_varies=self._dist_varies,
-            gyro_bias=self._gyro_bias, st_std=self._st_std, gyro_std=self._gyro_std,
+            sensors=self.sensors,
         )
 
     @property
@@ -703,10 +706,11 @@ class Satellite:
         """Advance ``n`` physics steps."""
         self.batch.step(n)
 
-    def read_sensors(self) -> SensorReadings:
-        """Star tracker and gyro readings now (fresh noise each call)."""
-        r = self.batch.read_sensors()
-        return SensorReadings(t=r.t, q_BN=r.q_BN[0], omega_BN_B=r.omega_BN_B[0])
+    def read_sensors(self, dt: float) -> SensorReadings:
+        """The sensors' next sample (see :meth:`SatelliteBatch.read_sensors`)."""
+        r = self.batch.read_sensors(dt)
+        return SensorReadings(t=r.t, q_BN=r.q_BN[0], omega_BN_B=r.omega_BN_B[0],
+                              star_tracker_time=r.star_tracker_time[0])
 
     def write_mjcf(self, path: str | Path) -> Path:
         """Write the MJCF to ``path``."""

@@ -13,8 +13,6 @@ from sat_model.attitude import (
     mrp_b_matrix,
     mrp_error,
     mrp_to_dcm,
-    quat_multiply,
-    rotation_vector_to_quat,
     skew,
 )
 
@@ -73,11 +71,20 @@ def ground_scan(t, amplitude, frequency):
     return dcm_to_mrp(My @ Mz), w_z + dth * y, My @ (ddps * z) - cross(dth * y, w_z) + ddth * y
 
 
-def sense(q_BN, omega_BN_B, bias, st_std, gyro_std, noise):
-    """One sample of every satellite's star tracker and gyro from (N, 6) deviates (δφ, then the gyro's)."""
-    q = q_BN / np.linalg.norm(q_BN, axis=-1, keepdims=True)
-    noisy = (st_std > 0) | (gyro_std > 0)
-    qn = quat_multiply(q, rotation_vector_to_quat(noise[:, :3] * st_std[:, None]))
-    qn = np.where(qn[:, :1] < 0, -qn, qn)
-    w = omega_BN_B + bias + np.where(noisy[:, None], noise[:, 3:] * gyro_std[:, None], 0.0)
-    return np.where(noisy[:, None], qn, q), w
+def sense(k, dt, q_prev, q_now, omega_now, bias, sqrt_R, sigma_v, sigma_u, noise):
+    """One sample k of every satellite's star tracker (taken now) and rate-integrating gyro, written with scipy's
+    rotations: (q_meas (N, 4) with q0 >= 0, ω̃ (N, 3), the bias after the sample (N, 3)); ``noise`` (N, 9)."""
+    from scipy.spatial.transform import Rotation
+
+    def rot(q):  # scalar-first → scipy's scalar-last
+        return Rotation.from_quat(np.roll(q, -1, axis=-1))
+
+    dphi = np.einsum("nij,nj->ni", sqrt_R.reshape(-1, 3, 3), noise[:, :3])
+    qm = np.roll((rot(q_now) * Rotation.from_rotvec(dphi)).as_quat(), 1, axis=-1)
+    qm = np.where(qm[:, :1] < 0, -qm, qm)
+    if k == 0:
+        return qm, omega_now + bias + (sigma_v / np.sqrt(dt))[:, None] * noise[:, 3:6], bias
+    turned = (rot(q_prev).inv() * rot(q_now)).as_rotvec()
+    new_bias = bias + (sigma_u * np.sqrt(dt))[:, None] * noise[:, 6:9]
+    white = np.sqrt(sigma_v**2 / dt + sigma_u**2 * dt / 12.0)[:, None]
+    return qm, turned / dt + 0.5 * (bias + new_bias) + white * noise[:, 3:6], new_bias

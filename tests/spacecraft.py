@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
-from sat_model import ReactionWheels, SatelliteParams, load_satellite_params
+from sat_model import ReactionWheels, SatelliteParams, Sensors, load_satellite_params
 
 DEFAULT_TOML = Path(__file__).resolve().parents[1] / "scenarios" / "configs" / "default_spacecraft.toml"
 DEFAULT = load_satellite_params(DEFAULT_TOML)
+DEFAULT_IDEAL = dataclasses.replace(DEFAULT, sensors=Sensors())  # noise-free sensors
 
 
 def pyramid_wheel_spacecraft(speed_limit: float = 1000.0) -> SatelliteParams:

@@ -20,6 +20,7 @@ from scenarios.attitude.scenarios import (
     SlewConfig,
     TrackConfig,
     build,
+    check_attitude,
     run_attitude,
     run_batch,
     spacecraft_params,
@@ -108,6 +109,9 @@ GOLDEN = json.loads((DATA / "attitude_b4fef0c.json").read_text())["runs"]
 HISTORY = np.load(DATA / "attitude_b4fef0c.npz")
 SCENARIOS = {"slew": SlewConfig, "slew3d": Slew3DConfig, "track": TrackConfig}
 KINDS = ("pptc", "mrp-feedback", "dsc", "ppc-exp")
+# the design and sensors of the stored results: ideal sensors, ρ_T = 0.005°, inner-loop gains 3 /s
+STORED = ['navigation.kind="ideal"', "controller.rho_T_deg=0.005", "controller.varsigma_z=[0.6, 3.0]",
+          "controller.dsc_k=[0.6, 3.0]"]
 
 
 def _compare(key: str, out, rel: float = 1e-6, rad: float = 1e-9) -> None:
@@ -136,14 +140,15 @@ def _compare(key: str, out, rel: float = 1e-6, rad: float = 1e-9) -> None:
 def test_the_compiled_loop_gives_todays_results(scenario):
     """slew, slew3d and track with the four controllers: every metric within 1e-6, the attitude within 1e-9 rad."""
     for kind in KINDS:
-        cfg = apply_overrides(SCENARIOS[scenario](), [f'controller.kind="{kind}"'])
+        cfg = apply_overrides(SCENARIOS[scenario](), [*STORED, f'controller.kind="{kind}"'])
         _compare(f"{scenario}/{kind}", run_attitude(cfg, RunContext(seed=0)))
 
 
 def test_todays_results_with_an_inertia_error():
     """J0 = J·diag(0.8, 1.2, 0.8): pptc and the DSC as before, MRP feedback 1.73° off, the PPC loses its funnel."""
     for kind in KINDS:
-        cfg = apply_overrides(SlewConfig(), [f'controller.kind="{kind}"', "uncertainty.inertia_scale=[0.8, 1.2, 0.8]"])
+        cfg = apply_overrides(SlewConfig(), [*STORED, f'controller.kind="{kind}"',
+                                             "uncertainty.inertia_scale=[0.8, 1.2, 0.8]"])
         out = run_attitude(cfg, RunContext(seed=0))
         if kind == "ppc-exp":
             # From 24.0 s its torque chatters between the limits, a loop that amplifies any rounding difference
@@ -160,7 +165,7 @@ def test_todays_results_with_an_inertia_error():
 def test_the_wheels_gyroscopic_term_changes_the_reaction_wheel_slew_only_slightly():
     """The torque map now adds ω × h_w (h_w from the measured wheel speeds): the reaction-wheel slew differs from
     the stored one (which had no such term) by little, and still meets its targets."""
-    cfg = apply_overrides(SlewConfig(), ['spacecraft.file="rw_spacecraft.toml"'])
+    cfg = apply_overrides(SlewConfig(), [*STORED, 'spacecraft.file="rw_spacecraft.toml"'])
     out = run_attitude(cfg, RunContext(seed=0))
     g = GOLDEN["slew-rw/pptc"]["metrics"]
     assert out.status == Status.COMPLETED, out.message
@@ -203,7 +208,19 @@ def test_metrics_equal_numpy_over_the_logged_series(slew_short):
     after = t >= T - 1e-9
     assert m["max_pointing_error_after_T_deg"] == np.max(err[after])
     assert m["pointing_error_at_T_deg"] == err[int(np.argmin(np.abs(t - T)))]
-    assert m["funnel_margin_min"] == pytest.approx(np.min(1 - np.abs(s["e"]) / s["rho"]), rel=1e-14)
+    assert m["funnel_margin_min"] == pytest.approx(np.min(1 - np.abs(s["e_nav"]) / s["rho"]), rel=1e-14)
+    assert m["true_funnel_margin_min"] == pytest.approx(np.min(1 - np.abs(s["e"]) / s["rho"]), rel=1e-14)
+    assert m["rms_pointing_error_after_T_deg"] == pytest.approx(np.sqrt(np.mean(err[after] ** 2)), rel=1e-12)
+    know = s["knowledge_error_deg"]
+    assert m["max_knowledge_error_after_T_deg"] == np.max(know[after])
+    assert m["rms_knowledge_error_after_T_deg"] == pytest.approx(np.sqrt(np.mean(know[after] ** 2)), rel=1e-12)
+    # the knowledge error is the angle between the true and the estimated attitude (numpy, through DCMs)
+    from sat_model.attitude import mrp_to_dcm
+
+    C = np.einsum("tij,tkj->tik", mrp_to_dcm(s["sigma_BN"]), mrp_to_dcm(s["sigma_hat_BN"]))
+    angle = np.degrees(np.arccos(np.clip((np.einsum("tii->t", C) - 1) / 2, -1, 1)))
+    assert np.allclose(angle, know, atol=1e-6)
+    assert m["saturated_time_after_T_s"] == 0.0 and 0.0 < np.max(know) < 0.01
     assert m["torque_energy"] == pytest.approx(np.sum(tau * tau) * dt, rel=1e-12)
     assert m["torque_total_variation"] == pytest.approx(np.sum(np.abs(np.diff(tau, axis=0))), rel=1e-12)
     assert m["peak_panel_deflection_rad"] == np.max(np.abs(s["panel_angle"]))
@@ -223,8 +240,7 @@ def test_slew_is_deterministic(slew_short):
 
 
 def test_sensor_noise_is_seeded():
-    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.05", 'spacecraft.overrides=['
-                                         '"sensors.gyro.noise_std = 1e-5", "sensors.star_tracker.noise_std = 1e-6"]'])
+    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.05"])
     a = run_attitude(cfg, RunContext(seed=2)).timeseries["torque_B"]
     b = run_attitude(cfg, RunContext(seed=2)).timeseries["torque_B"]
     c = run_attitude(cfg, RunContext(seed=3)).timeseries["torque_B"]
@@ -329,7 +345,9 @@ def test_slew_targets_hold_at_every_corner_of_the_inertia_box():
 
 @pytest.mark.parametrize("kind", ["dsc", "ppc-exp"])
 def test_per_axis_baselines_run_on_the_slew(kind):
-    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.02", f'controller.kind="{kind}"'])
+    # ideal sensors: the exponential-funnel PPC saturates its torque with the flight-grade ones (docs/attitude.md)
+    cfg = apply_overrides(SlewConfig(), ["t_final=31.0", "control.period=0.02", f'controller.kind="{kind}"',
+                                         'navigation.kind="ideal"'])
     out = run_attitude(cfg, RunContext(quiet=True))
     assert out.status == Status.COMPLETED, out.message
     assert out.metrics["max_pointing_error_after_T_deg"] < 0.01  # exact J0: the feedforward does the slew
@@ -340,13 +358,15 @@ def test_a_batch_equals_its_satellites_run_alone():
     """Satellites of one batch never touch: each gives what it gives alone (bitwise), stopped ones included."""
     cfg = apply_overrides(SlewConfig(), SHORT)
     limits = (40.0, 5.0, 40.0)  # the second one breaches its funnel, the others go on
-    params = [spacecraft_params(apply_overrides(cfg, [f'spacecraft.overrides=["actuator.torque_limit = {[x] * 3}"]']),
-                                0) for x in limits]
+    params = [spacecraft_params(apply_overrides(cfg, [f'spacecraft.overrides=["actuator.torque_limit = {[x] * 3}", '
+                                                      f'"sensors.stream = {j}"]']), 0)
+              for j, x in enumerate(limits)]  # the noise stream pinned: alone, a satellite would use stream 0
     scales = np.array([[1.0, 1.0, 1.0], [0.8, 1.2, 0.8], [1.2, 0.8, 1.1]])
     J0 = np.stack([p.locked_inertia_B @ np.diag(s) for p, s in zip(params, scales, strict=True)])
     together = run_batch(build(cfg, params, nominal_inertia=J0), RunContext())
     for j in range(3):
         alone = run_batch(build(cfg, [params[j]], nominal_inertia=J0[j:j + 1]), RunContext())[0]
+        assert alone.metrics["max_knowledge_error_after_T_deg"] > 0.0  # with the flight-grade sensors
         assert together[j].status == alone.status and together[j].message == alone.message
         assert np.array_equal(together[j].timeseries["sigma_BN"], alone.timeseries["sigma_BN"])
         assert together[j].metrics["torque_total_variation"] == alone.metrics["torque_total_variation"]
@@ -366,12 +386,18 @@ def test_ctrl_c_keeps_what_was_run():
     assert 5.0 < out.timeseries["t"][-1] < 10.0 and np.all(np.isfinite(out.timeseries["sigma_BN"]))
 
 
-def test_noisy_sensors_need_a_funnel_wider_than_the_noise():
-    """5″ star tracker, 1e-5 rad/s gyro: ρ_T = 0.02° (14× the noise) holds; measured, see the README."""
-    noise = ['spacecraft.overrides=["sensors.star_tracker.noise_std = 2.4e-5", "sensors.gyro.noise_std = 1e-5"]',
-             "control.period=0.01", "t_final=36.0"]
-    wide = apply_overrides(SlewConfig(), [*noise, "controller.rho_T_deg=0.02", "controller.state_unit_deg=0.02"])
-    out = run_attitude(wide, RunContext(quiet=True, seed=4))
-    assert out.status == Status.COMPLETED, out.message
-    assert out.metrics["funnel_margin_min"] > 0.5 and out.metrics["max_pointing_error_after_T_deg"] < 0.01
-
+def test_raw_star_tracker_samples_break_the_design_rule_and_the_filter_keeps_the_funnel():
+    """The issue's case: a 5″ star tracker fed straight to the law. The design rule refuses it before the run
+    (naming ρ_T and the knowledge error); with the rule switched off the funnel is lost, the torque chatters;
+    the MEKF on the same sensors keeps the funnel within 0.01° after T."""
+    five = ['spacecraft.overrides=["sensors.star_tracker.about_boresight_std = 2.42406840554768e-05"]',
+            "t_final=40.0"]
+    raw = apply_overrides(SlewConfig(), [*five, 'navigation.kind="raw"'])
+    with pytest.raises(ConfigError, match=r"controller.rho_T_deg = 0.0048° is too narrow for navigation.kind = 'raw'.*"
+                                          r"3σ = 0.00417°"):
+        check_attitude(raw, 4)
+    out = run_attitude(apply_overrides(raw, ["navigation.design_check=false"]), RunContext(quiet=True, seed=4))
+    assert out.status == Status.FUNNEL_BREACHED, out.message
+    filt = run_attitude(apply_overrides(SlewConfig(), five), RunContext(quiet=True, seed=4))
+    assert filt.status == Status.COMPLETED, filt.message
+    assert filt.metrics["max_pointing_error_after_T_deg"] < 0.01 and filt.metrics["saturated_time_s"] == 0.0

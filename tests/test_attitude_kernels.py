@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from sat_model import attitude as att
 from sat_model import attitude_kernels as ak
 from sat_model.actuators import applied_torque_into, apply_into, command_into
-from sat_model.sensors import SensorNoise, sense_into
+from sat_model.sensors import SensorSuite, sense_into
 from scenarios.attitude.chains import (
     attitude_error_into,
     chain_states_into,
@@ -135,27 +135,45 @@ def test_ground_scan_kernel_matches_the_dcm_form(t):
     assert np.allclose(r.domega_RN_R, dw, atol=1e-15)
 
 
+def _sensor_suite(n, **st):
+    from sat_model.params import Gyro, Sensors, StarTracker
+
+    sens = [Sensors(StarTracker(boresight_B=tuple(np.eye(3)[j % 3]), cross_boresight_std=1e-5 * (j + 1),
+                                about_boresight_std=8e-5, **st),
+                    Gyro(angle_random_walk=1e-6 * (j + 1), rate_random_walk=1e-8, initial_bias_max=1e-5), seed=4)
+            for j in range(n)]
+    return SensorSuite(sens, streams=range(n))
+
+
 def test_sensor_kernel_matches_numpy_and_noise_blocks_equal_single_draws():
+    """Two samples of a tumbling body: the star tracker (anisotropic noise) and the integrating gyro agree with
+    scipy's rotations to 1e-15; one block of 5 samples draws what 5 single samples draw."""
     rng = np.random.default_rng(5)
-    n = 3
-    qpos = rng.normal(size=4 * n)
-    qvel = rng.normal(size=3 * n)
+    n, dt = 3, 0.01
+    suite = _sensor_suite(n, period=dt)
     iq = np.arange(4 * n).reshape(n, 4)
     iv = np.arange(3 * n).reshape(n, 3)
-    bias = rng.normal(0, 1e-4, (n, 3))
-    st_std = np.array([1e-5, 0.0, 0.0])
-    gyro_std = np.array([1e-6, 1e-6, 0.0])
-    noise = SensorNoise(seeds=[4, 4, 4], streams=[0, 1, 2], noisy=(st_std > 0) | (gyro_std > 0))
-    block = noise.block(5)
-    q, w = np.empty((n, 4)), np.empty((n, 3))
-    sense_into(qpos, qvel, iq, iv, np.zeros((n, 0), dtype=np.int64), bias, st_std, gyro_std, block[2], q, w,
-               np.empty((n, 0)))
-    q_np, w_np = ref_np.sense(qpos[iq], qvel[iv], bias, st_std, gyro_std, block[2])
-    assert np.allclose(q, q_np, atol=1e-15) and np.allclose(w, w_np, atol=1e-15)
-    # one block of 5 samples = the same generators drawing 6 deviates 5 times
-    again = SensorNoise(seeds=[4, 4, 4], streams=[0, 1, 2], noisy=(st_std > 0) | (gyro_std > 0))
+    state = suite.initial_state()
+    block = suite.block(5)
+    q_prev = None
+    bias = suite.initial_bias.copy()
+    for k in range(2):
+        qpos = rng.normal(size=4 * n)
+        qvel = rng.normal(size=3 * n)
+        q_st, info, w, qt, wt = np.empty((n, 4)), np.empty((n, 2)), np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 3))
+        sense_into(k, dt, qpos, qvel, iq, iv, np.zeros((n, 0), dtype=np.int64), suite.st_f, suite.schedule(dt),
+                   suite.outages, suite.gyro_f, block[k], state, q_st, info, w, np.empty((n, 0)), qt, wt)
+        q_now = qpos[iq] / np.linalg.norm(qpos[iq], axis=1, keepdims=True)
+        q_np, w_np, bias = ref_np.sense(k, dt, q_prev, q_now, qvel[iv], bias, suite.st_f, suite.gyro_f[:, 0],
+                                        suite.gyro_f[:, 1], block[k])
+        assert np.allclose(q_st, q_np, atol=1e-15) and np.allclose(w, w_np, atol=1e-13)
+        assert np.all(info[:, 0] == 1.0) and np.all(info[:, 1] == k * dt)
+        assert np.allclose(np.abs(qt), np.abs(q_now), atol=1e-15) and np.array_equal(wt, qvel[iv])
+        q_prev = q_now
+    again = _sensor_suite(n, period=dt)
     singles = np.concatenate([again.block(1) for _ in range(5)])
-    assert np.array_equal(block, singles) and np.all(block[:, 2] == 0.0)
+    assert np.array_equal(block, singles)
+    assert np.array_equal(again.initial_bias, suite.initial_bias) and np.all(np.abs(suite.initial_bias) <= 1e-5)
 
 
 def test_actuator_kernels_match_numpy():

@@ -73,6 +73,13 @@ def test_default_spacecraft_file():
         assert math.isclose(math.sqrt(q.stiffness / q.hinge_inertia), 5.02734, rel_tol=1e-5)
     assert p.actuator == IdealTorque((40.0, 40.0, 40.0))
     assert p.total_mass == 850.0
+    # the flight-grade sensors of docs/attitude.md: 5″/40″ at 10 Hz, 0.005 °/√h, up to 1 °/h of bias
+    arcsec = math.pi / 180 / 3600
+    st, g = p.sensors.star_tracker, p.sensors.gyro
+    assert math.isclose(st.cross_boresight_std, 5 * arcsec) and math.isclose(st.about_boresight_std, 40 * arcsec)
+    assert (st.boresight_B, st.period) == ((1.0, 0.0, 0.0), 0.1)
+    assert math.isclose(g.angle_random_walk, 0.005 * math.pi / 180 / 60, rel_tol=0.01)
+    assert (g.rate_random_walk, g.initial_bias_max) == (1e-9, 1.0 * arcsec)
     # s3 = s1 x s2: +x for the +y panel, -x for the -y panel
     assert np.allclose(p.panels[0].dcm_BS[:, 2], [1, 0, 0])
     assert np.allclose(p.panels[1].dcm_BS[:, 2], [-1, 0, 0])
@@ -203,8 +210,14 @@ def test_tolerated_axes_are_normalised_and_orthogonalised():
         (lambda: IdealTorque((40.0, 40.0)), "actuator.torque_limit must have 3 entries, got 2"),
         (lambda: ReactionWheels(()), r"actuator.wheels must hold at least one wheel"),
         (lambda: ReactionWheels((_wheel(), _wheel())), "actuator.wheels names must be unique"),
-        (lambda: StarTracker(noise_std=-1e-5), "sensors.star_tracker.noise_std must be >= 0, got -1e-05"),
-        (lambda: Gyro(noise_std=float("nan")), "sensors.gyro.noise_std must be finite, got nan"),
+        (lambda: StarTracker(cross_boresight_std=-1e-5),
+         "sensors.star_tracker.cross_boresight_std must be >= 0, got -1e-05"),
+        (lambda: StarTracker(latency=0.1, period=0.1), "sensors.star_tracker.latency must be < period = 0.1 s"),
+        (lambda: StarTracker(boresight_B=(1.0, 1.0, 0.0)), "sensors.star_tracker.boresight_B must be a unit vector"),
+        (lambda: StarTracker(outages=((5.0, 2.0),)), r"sensors.star_tracker.outages\[0\] must be \[start, end\]"),
+        (lambda: StarTracker(period=0.0), "sensors.star_tracker.period must be > 0, got 0.0"),
+        (lambda: Gyro(angle_random_walk=float("nan")), "sensors.gyro.angle_random_walk must be finite, got nan"),
+        (lambda: Gyro(initial_bias_max=-1.0), "sensors.gyro.initial_bias_max must be >= 0, got -1.0"),
         (lambda: Gyro(bias_B=(0.0, float("inf"), 0.0)), r"sensors.gyro.bias_B\[1\] must be finite, got inf"),
         (lambda: Sensors(seed=-1), "sensors.seed must be >= 0, got -1"),
         (lambda: Sensors(seed=1.5), "sensors.seed must be an integer, got 1.5"),

@@ -23,7 +23,7 @@ from sat_model import (
     StarTracker,
 )
 from sat_model.attitude import mrp_to_dcm, quat_to_dcm, quat_to_mrp
-from tests.spacecraft import DEFAULT, pyramid_wheel_spacecraft
+from tests.spacecraft import DEFAULT, DEFAULT_IDEAL, pyramid_wheel_spacecraft
 
 RK4 = PhysicsOptions("RK4", 1e-3)
 
@@ -369,11 +369,12 @@ def test_wheel_torque_and_speed_limits():
 
 
 def test_noise_free_sensors_equal_truth_and_mujoco_sensors():
-    sat = Satellite(DEFAULT, options=RK4)
+    sat = Satellite(DEFAULT_IDEAL, options=RK4)
     _tumbling(sat)
     sat.step(777)
-    r = sat.read_sensors()
-    assert np.array_equal(r.q_BN, sat.q_BN) and np.array_equal(r.omega_BN_B, sat.omega_BN_B)
+    r = sat.read_sensors(0.1)  # sample 0: the star tracker's acquisition, the gyro's instantaneous rate
+    assert np.allclose(r.q_BN * np.sign(r.q_BN[0]), sat.q_BN * np.sign(sat.q_BN[0]), atol=1e-15)
+    assert np.array_equal(r.omega_BN_B, sat.omega_BN_B) and r.star_tracker_time == 0.0
     mujoco.mj_forward(sat.model, sat.data)
 
     def sensor(name):
@@ -390,18 +391,23 @@ def test_noise_free_sensors_equal_truth_and_mujoco_sensors():
 
 
 def test_sensor_noise_and_bias_are_seeded():
-    sens = Sensors(StarTracker(1e-4), Gyro(1e-3, (1e-2, 0.0, -1e-2)), seed=7)
+    """At rest: the gyro scatters by σ_v/√Δt about its bias (fixed part + the satellite's draw); the star tracker
+    by its 1σ about each axis; a reset re-seeds both and draws the same initial bias."""
+    st = StarTracker(cross_boresight_std=1e-4, about_boresight_std=1e-4, period=0.01)
+    sens = Sensors(st, Gyro(angle_random_walk=1e-4, bias_B=(1e-2, 0.0, -1e-2), initial_bias_max=1e-3), seed=7)
     p = dataclasses.replace(_rigid((400.0, 500.0, 600.0)), sensors=sens)
     sat = Satellite(p)
-    sat.reset(omega_BN_B=(0.1, 0.0, 0.0))
-    reads = [sat.read_sensors() for _ in range(2000)]
-    dw = np.array([r.omega_BN_B for r in reads]) - sat.omega_BN_B
-    assert np.allclose(dw.mean(axis=0), (1e-2, 0.0, -1e-2), atol=1e-4)
-    assert np.allclose(dw.std(axis=0), 1e-3, rtol=0.1)
+    sat.reset()
+    reads = [sat.read_sensors(0.01) for _ in range(2000)]
+    drawn = sat.batch.sensors.initial_bias[0] - (1e-2, 0.0, -1e-2)
+    assert np.all(np.abs(drawn) <= 1e-3) and np.all(drawn != 0.0)
+    dw = np.array([r.omega_BN_B for r in reads])
+    assert np.allclose(dw.mean(axis=0), sat.batch.sensors.initial_bias[0], atol=1e-4)
+    assert np.allclose(dw.std(axis=0), 1e-4 / np.sqrt(0.01), rtol=0.1)
     err = np.array([quat_to_mrp(r.q_BN) for r in reads]) - sat.sigma_BN
     assert np.allclose(4 * err.std(axis=0), 1e-4, rtol=0.1)  # small angles: phi ≈ 4 sigma
-    sat.reset(omega_BN_B=(0.1, 0.0, 0.0))
-    again = sat.read_sensors()
+    sat.reset()
+    again = sat.read_sensors(0.01)
     assert np.array_equal(again.omega_BN_B, reads[0].omega_BN_B)  # reset re-seeds
 
 

@@ -46,7 +46,7 @@ from sat_model.sensors import sense_into
 from scenarios.attitude.control import AttitudeController
 from scenarios.attitude.guidance import Guidance
 from scenarios.attitude.metrics import N_KEPT, MetricsSetup, accumulate, finalize, new_accumulators
-from scenarios.attitude.navigation import Estimate
+from scenarios.attitude.navigation import NAV_SIGNALS, Estimate
 
 __all__ = ["AttitudeLoop", "AttitudeResult", "LoopTiming", "compose", "truth_layout"]
 
@@ -69,13 +69,17 @@ def truth_layout(n_panels: int, n_wheels: int) -> pptc.StateLayout:
         ("q_BN", (4,)), ("omega_BN_B", (3,)), ("omega_RN_B", (3,)), ("torque_B", (3,)), ("torque_cmd_B", (3,)),
         ("e", (3,)), ("sigma_BR", (3,)), ("panel_angle", (n_panels,)), ("panel_rate", (n_panels,)),
         ("wheel_speed", (n_wheels,)), ("pointing_error_deg", ()),
+        ("sigma_hat_BN", (3,)), ("omega_hat_BN_B", (3,)), ("e_nav", (3,)), ("knowledge_error_B", (3,)),
+        ("knowledge_error_deg", ()), *NAV_SIGNALS.fields,
     ))
 
 
 # ----------------------------------------------------------------------------------------- flat buffers
 # sat_i columns: quaternion (4), rotational dofs (3), hinge angles (P), hinge rates (P), wheel speeds (W),
-# wheel motors (W). sat_f columns: gyro bias (3), star tracker σ, gyro σ, torque limit (3), wheel torque
-# limit (W), wheel speed limit (W), disturbance constant (3), amplitude (3), frequency, phase (3).
+# wheel motors (W). sat_f columns: torque limit (3), wheel torque limit (W), wheel speed limit (W),
+# disturbance constant (3), amplitude (3), frequency, phase (3). The sensors' parameters are the tuple
+# sens_p = (√R (N, 9), star-tracker period and latency in control steps (N, 2), outages (N, 2M), gyro σ_v, σ_u
+# (N, 2)) and their state sens_s (N, 13) (sat_model.sensors).
 @njit(cache=True, inline="always", error_model="numpy")
 def _addresses(sat_i, P, W):
     """(iq_quat, iv_rot, iq_panel, iv_panel, iv_wheel, ia_wheel): column views of sat_i."""
@@ -85,28 +89,39 @@ def _addresses(sat_i, P, W):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _constants(sat_f, W):
-    """(gyro_bias, st_std, gyro_std, torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase)."""
-    o = 8 + 2 * W
-    return (sat_f[:, 0:3], sat_f[:, 3], sat_f[:, 4], sat_f[:, 5:8], sat_f[:, 8 : 8 + W], sat_f[:, 8 + W : o],
-            sat_f[:, o : o + 3], sat_f[:, o + 3 : o + 6], sat_f[:, o + 6], sat_f[:, o + 7 : o + 10])
+    """(torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase)."""
+    o = 3 + 2 * W
+    return (sat_f[:, 0:3], sat_f[:, 3 : 3 + W], sat_f[:, 3 + W : o], sat_f[:, o : o + 3], sat_f[:, o + 3 : o + 6],
+            sat_f[:, o + 6], sat_f[:, o + 7 : o + 10])
+
+
+N_NAV = NAV_SIGNALS.size
+MEAS_WIDTH = 4 + 2 + 3 + 4 + 3  # per satellite, besides the wheels: q_st, st_info, ω̃, q_true, ω_true
 
 
 def _bus_size(n: int, W: int, n_sig: int) -> int:
-    return n * (4 + 3 + W + 3 + 3 + W + 3 + 3 + 3 + W + W + 3 + n_sig) + 9
+    return n * (MEAS_WIDTH + W + 3 + 3 + W + 3 + 3 + 3 + W + W + 3 + n_sig + N_NAV) + 9
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _bus(bus, n, W, n_sig):
-    """Views of the per-step signals: (meas, est, ref, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, sig);
-    meas = (q_BN, ω_BN_B, wheel speeds), est = (σ̂_BN, ω̂_BN_B, wheel speeds)."""
+    """Views of the per-step signals: (meas, est, ref, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, sig,
+    nav_sig); meas = (star-tracker q_BN, its delivery (N, 2), gyro ω̃, wheel speeds, ideal q_BN, ideal ω_BN_B),
+    est = (σ̂_BN, ω̂_BN_B, wheel speeds)."""
     ref = bus[0:9].reshape((3, 3))
     o = 9
     q = bus[o : o + 4 * n].reshape((n, 4))
     o += 4 * n
+    st = bus[o : o + 2 * n].reshape((n, 2))
+    o += 2 * n
     w = bus[o : o + 3 * n].reshape((n, 3))
     o += 3 * n
     ws = bus[o : o + W * n].reshape((n, W))
     o += W * n
+    qt = bus[o : o + 4 * n].reshape((n, 4))
+    o += 4 * n
+    wt = bus[o : o + 3 * n].reshape((n, 3))
+    o += 3 * n
     es = bus[o : o + 3 * n].reshape((n, 3))
     o += 3 * n
     ew = bus[o : o + 3 * n].reshape((n, 3))
@@ -126,17 +141,19 @@ def _bus(bus, n, W, n_sig):
     tau_applied = bus[o : o + 3 * n].reshape((n, 3))
     o += 3 * n
     sig = bus[o : o + n_sig * n].reshape((n, n_sig))
-    return (q, w, ws), (es, ew, ews), ref, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, sig
+    o += n_sig * n
+    nav_sig = bus[o : o + N_NAV * n].reshape((n, N_NAV))
+    return (q, st, w, ws, qt, wt), (es, ew, ews), ref, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, sig, nav_sig
 
 
 # ----------------------------------------------------------------------------------------- the phases
 @njit(cache=True, inline="always", error_model="numpy")
-def _sense(k, qpos, qvel, sat_i, sat_f, noise, meas, P, W):
-    """The measurements of every satellite now (this control step's noise row)."""
+def _sense(k, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, meas, P, W):
+    """The measurements of every satellite at control step k (this step's noise row)."""
     iq_quat, iv_rot, _, _, iv_wheel, _ = _addresses(sat_i, P, W)
-    gyro_bias, st_std, gyro_std = _constants(sat_f, W)[:3]
-    sense_into(qpos, qvel, iq_quat, iv_rot, iv_wheel, gyro_bias, st_std, gyro_std, noise[k % noise.shape[0]],
-               meas[0], meas[1], meas[2])
+    st_f, st_i, outages, gyro_f = sens_p
+    sense_into(k, dt, qpos, qvel, iq_quat, iv_rot, iv_wheel, st_f, st_i, outages, gyro_f, noise[k % noise.shape[0]],
+               sens_s, meas[0], meas[1], meas[2], meas[3], meas[4], meas[5])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -145,8 +162,8 @@ def _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, f
     satellite, or a non-finite command, gets zero torque."""
     n = sat_i.shape[0]
     _, iv_rot, _, _, iv_wheel, ia_wheel = _addresses(sat_i, P, W)
-    _, _, _, torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase = _constants(sat_f, W)
-    _, _, _, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, _ = _bus(bus, n, W, n_sig)
+    torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase = _constants(sat_f, W)
+    _, _, _, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, _, _ = _bus(bus, n, W, n_sig)
     varies = False
     for j in range(n):
         for i in range(3):
@@ -169,92 +186,125 @@ def apply_step(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus,
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _log_shared(k, t, qpos, qvel, ref, rho, shared):
+    shared[k, 0] = t
+    for i in range(3):
+        shared[k, 1 + i] = ref[0, i]
+    shared[k, 4] = rho
+    if shared.shape[1] > SHARED_COLUMNS:  # the whole model's state, when the loop keeps it
+        for i in range(qpos.size):
+            shared[k, SHARED_COLUMNS + i] = qpos[i]
+        for i in range(qvel.size):
+            shared[k, SHARED_COLUMNS + qpos.size + i] = qvel[i]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _log_row(row, q, w, ref, s_br, tau, cmd, pa, pr, ws, err_deg, s_hat, w_hat, s_hr, s_kn, know_deg, nav_sig, P, W):
+    """One satellite's log row (the columns of :func:`truth_layout`)."""
+    dcm = np.empty((3, 3))
+    for i in range(4):
+        row[i] = q[i]
+    mrp_to_dcm_into(s_br, dcm)
+    for i in range(3):
+        row[4 + i] = w[i]
+        row[7 + i] = dcm[i, 0] * ref[1, 0] + dcm[i, 1] * ref[1, 1] + dcm[i, 2] * ref[1, 2]  # ω_RN_B
+        row[10 + i] = tau[i]
+        row[13 + i] = cmd[i]
+        row[16 + i] = 4.0 * s_br[i]  # e = x₁ of the true attitude
+        row[19 + i] = s_br[i]
+    for i in range(P):
+        row[22 + i] = pa[i]
+        row[22 + P + i] = pr[i]
+    for i in range(W):
+        row[22 + 2 * P + i] = ws[i]
+    o = 22 + 2 * P + W
+    row[o] = err_deg
+    for i in range(3):
+        row[o + 1 + i] = s_hat[i]
+        row[o + 4 + i] = w_hat[i]
+        row[o + 7 + i] = 4.0 * s_hr[i]  # e of the estimate: what the controller keeps in its funnel
+        row[o + 10 + i] = 4.0 * s_kn[i]  # the knowledge error, ≈ the rotation vector from B̂ to B
+    row[o + 13] = know_deg
+    for i in range(nav_sig.size):
+        row[o + 14 + i] = nav_sig[i]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _ratio(s, rho):
+    """max_i |4 s_i| / ρ and its axis."""
+    ratio, worst = 0.0, 0
+    for i in range(3):
+        r_i = abs(4.0 * s[i]) / rho
+        if r_i > ratio:
+            ratio, worst = r_i, i
+    return ratio, worst
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _watch(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_info, shared, truth, sig_log, P, W,
            n_sig):
-    """True attitude, funnel ratio, metrics, stop rules and the log row of every satellite; returns how many
-    satellites stopped at this step."""
+    """True and navigated attitude errors, funnel ratios, metrics, stop rules and the log row of every satellite;
+    returns how many satellites stopped at this step. The funnel the stop rule watches is the controller's: the
+    error of the estimate (what the law sees); the true error against ρ is a metric."""
     n = sat_i.shape[0]
     iq_quat, iv_rot, iq_panel, iv_panel, iv_wheel, _ = _addresses(sat_i, P, W)
-    _, _, ref, cmd, _, _, _, _, tau_applied, sig = _bus(bus, n, W, n_sig)
+    _, est, ref, cmd, _, _, _, _, tau_applied, sig, nav_sig = _bus(bus, n, W, n_sig)
     q, w = np.empty((n, 4)), np.empty((n, 3))
     pa, pr, ws = np.empty((n, P)), np.empty((n, P)), np.empty((n, W))
     read_state_into(qpos, qvel, iq_quat, iv_rot, iq_panel, iv_panel, iv_wheel, q, w, pa, pr, ws)
     rho, _ = time_signal(watch_i[W_KIND], watch_f[0:8], t)
     target = watch_f[8:11]
     do_log = watch_i[W_LOG] != 0
-    s_bn, s_br, s_bt = np.empty(3), np.empty(3), np.empty(3)
-    dcm = np.empty((3, 3))
+    s_bn, s_br, s_bt, s_hr, s_kn = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     stopped = 0
     if do_log:
-        shared[k, 0] = t
-        for i in range(3):
-            shared[k, 1 + i] = ref[0, i]
-        shared[k, 4] = rho
-        if shared.shape[1] > SHARED_COLUMNS:  # the whole model's state, when the loop keeps it
-            for i in range(qpos.size):
-                shared[k, SHARED_COLUMNS + i] = qpos[i]
-            for i in range(qvel.size):
-                shared[k, SHARED_COLUMNS + qpos.size + i] = qvel[i]
+        _log_shared(k, t, qpos, qvel, ref, rho, shared)
     for j in range(n):
         quat_to_mrp_into(q[j], s_bn)
         mrp_subtract_into(s_bn, ref[0], s_br)
+        mrp_subtract_into(est[0][j], ref[0], s_hr)
+        mrp_subtract_into(s_bn, est[0][j], s_kn)
         if watch_i[W_TARGET]:  # the pointing error to the end of a slew, else to the moving reference
             mrp_subtract_into(s_bn, target, s_bt)
             err_deg = principal_angle3(s_bt) / DEG
         else:
             err_deg = principal_angle3(s_br) / DEG
-        ratio, worst = 0.0, 0
-        for i in range(3):
-            r_i = abs(4.0 * s_br[i]) / rho
-            if r_i > ratio:
-                ratio, worst = r_i, i
+        know_deg = principal_angle3(s_kn) / DEG
+        ratio, worst = _ratio(s_hr, rho)
+        ratio_true, _ = _ratio(s_br, rho)
         if flags[j, ALIVE]:
-            accumulate(acc[j], k, watch_i[W_K_AT_T], watch_i[W_K_AFTER_T], err_deg, ratio, tau_applied[j], cmd[j],
-                       flags[j, CLIPPED] != 0, pa[j], ws[j])
+            accumulate(acc[j], k, watch_i[W_K_AT_T], watch_i[W_K_AFTER_T], err_deg, ratio, ratio_true, know_deg,
+                       tau_applied[j], cmd[j], flags[j, CLIPPED] != 0, pa[j], ws[j])
             finite = math.isfinite(cmd[j, 0]) and math.isfinite(cmd[j, 1]) and math.isfinite(cmd[j, 2])
             breach = watch_i[W_STOPS] != 0 and ratio >= 1.0
             if breach or not finite:  # the funnel first: at the barrier the law itself goes non-finite
                 flags[j, ALIVE] = 0
                 flags[j, STOP_CODE] = BREACHED if breach else NONFINITE
                 flags[j, STOP_K] = k
-                stop_info[j, 0], stop_info[j, 1], stop_info[j, 2] = worst, abs(4.0 * s_br[worst]), rho
+                stop_info[j, 0], stop_info[j, 1], stop_info[j, 2] = worst, abs(4.0 * s_hr[worst]), rho
                 stopped += 1
         if do_log:
-            row = truth[k, j]
-            for i in range(4):
-                row[i] = q[j, i]
-            mrp_to_dcm_into(s_br, dcm)
-            for i in range(3):
-                row[4 + i] = w[j, i]
-                row[7 + i] = dcm[i, 0] * ref[1, 0] + dcm[i, 1] * ref[1, 1] + dcm[i, 2] * ref[1, 2]  # ω_RN_B
-                row[10 + i] = tau_applied[j, i]
-                row[13 + i] = cmd[j, i]
-                row[16 + i] = 4.0 * s_br[i]  # e = x₁ of the true attitude
-                row[19 + i] = s_br[i]
-            for i in range(P):
-                row[22 + i] = pa[j, i]
-                row[22 + P + i] = pr[j, i]
-            for i in range(W):
-                row[22 + 2 * P + i] = ws[j, i]
-            row[22 + 2 * P + W] = err_deg
+            _log_row(truth[k, j], q[j], w[j], ref, s_br, tau_applied[j], cmd[j], pa[j], pr[j], ws[j], err_deg,
+                     est[0][j], est[1][j], s_hr, s_kn, know_deg, nav_sig[j], P, W)
             for i in range(n_sig):
                 sig_log[k, j, i] = sig[j, i]
     return stopped
 
 
 # ----------------------------------------------------------------------------------------- the composed loop
-def _estimate_t(k, t, dt, qpos, qvel, sat_i, sat_f, noise, bus, nav_p, nav_s, guide_p, P, W, n_sig):
+def _estimate_t(k, t, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, bus, nav_p, nav_s, guide_p, P, W, n_sig):
     """sense → navigate → guide (NAVIGATE and GUIDE are bound by :func:`compose`)."""
-    meas, est, ref = _bus(bus, sat_i.shape[0], W, n_sig)[:3]
-    _sense(k, qpos, qvel, sat_i, sat_f, noise, meas, P, W)
-    NAVIGATE(t, dt, meas, nav_p, nav_s, est)
+    views = _bus(bus, sat_i.shape[0], W, n_sig)
+    meas, est, ref = views[:3]
+    _sense(k, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, meas, P, W)
+    NAVIGATE(t, dt, meas, nav_p, nav_s, est, views[10])
     GUIDE(t, guide_p, ref)
 
 
 def _command_t(k, t, dt, t_phys, h, qpos, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, bus, flags, model, design,
                ctrl_s, watch_f, watch_i, acc, stop_info, shared, truth, sig_log, P, W, n_sig):
     """control → actuate → watch (CONTROL is bound by :func:`compose`); returns the satellites stopped."""
-    _, est, ref, cmd, _, _, _, _, _, sig = _bus(bus, sat_i.shape[0], W, n_sig)
+    _, est, ref, cmd, _, _, _, _, _, sig, _ = _bus(bus, sat_i.shape[0], W, n_sig)
     CONTROL(t, dt, est, ref, model, design, ctrl_s, cmd, sig)
     _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, True, P, W, n_sig)
     return _watch(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_info, shared, truth, sig_log, P,
@@ -262,7 +312,8 @@ def _command_t(k, t, dt, t_phys, h, qpos, qvel, qfrc, ctrl, sat_i, sat_f, G, G_p
 
 
 def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl, warnings, sat_i, sat_f, G, G_pinv,
-           noise, bus, flags, nav_p, nav_s, guide_p, model, design, ctrl_s, watch_f, watch_i, acc, stop_info, shared,
+           sens_p, sens_s, noise, bus, flags, nav_p, nav_s, guide_p, model, design, ctrl_s, watch_f, watch_i, acc,
+           stop_info, shared,
            truth, sig_log, box):
     """The loop as a compiled generator (ESTIMATE and COMMAND are bound by :func:`compose`).
 
@@ -273,7 +324,7 @@ def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl,
     physics time advances by h per physics step, as MuJoCo's ``data.time`` does.
     """
     t_phys = 0.0
-    ESTIMATE(0, 0.0, dt, qpos, qvel, sat_i, sat_f, noise, bus, nav_p, nav_s, guide_p, P, W, n_sig)
+    ESTIMATE(0, 0.0, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, bus, nav_p, nav_s, guide_p, P, W, n_sig)
     yield RESET  # Python sets the controller's state from the first estimate and reference
     for k in range(n_steps):
         box[BOX_K] = k
@@ -287,7 +338,7 @@ def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl,
             yield REFILL  # (once every NOISE_BLOCK steps)
         t = k * dt
         if k > 0:
-            ESTIMATE(k, t, dt, qpos, qvel, sat_i, sat_f, noise, bus, nav_p, nav_s, guide_p, P, W, n_sig)
+            ESTIMATE(k, t, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, bus, nav_p, nav_s, guide_p, P, W, n_sig)
         box[BOX_STOPPED] = COMMAND(k, t, dt, t_phys, h, qpos, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, bus, flags,
                                    model, design, ctrl_s, watch_f, watch_i, acc, stop_info, shared, truth, sig_log,
                                    P, W, n_sig)
@@ -349,7 +400,7 @@ def _pack_satellites(A) -> tuple[np.ndarray, np.ndarray]:
     sat_i = np.ascontiguousarray(np.concatenate([A.iq_quat, A.iv_rot, A.iq_panel, A.iv_panel, A.iv_wheel, A.ia_wheel],
                                                 axis=1), dtype=np.int64)
     sat_f = np.ascontiguousarray(np.concatenate(
-        [A.gyro_bias, A.st_std[:, None], A.gyro_std[:, None], A.torque_limit, A.wheel_torque_limit,
+        [A.torque_limit, A.wheel_torque_limit,
          A.wheel_speed_limit, A.dist_const, A.dist_amp, A.dist_freq[:, None], A.dist_phase], axis=1), dtype=float)
     return sat_i, sat_f
 
@@ -411,7 +462,7 @@ class AttitudeLoop:
         n = b.n
         b.reset(sigma_BN=np.zeros((n, 3)) if initial_sigma_BN is None else initial_sigma_BN,
                 omega_BN_B=np.zeros((n, 3)) if initial_omega_BN_B is None else initial_omega_BN_B)
-        buf = _Buffers(self, b.noise.block(NOISE_BLOCK))  # zeros for a batch without sensor noise
+        buf = _Buffers(self, b.sensors.block(NOISE_BLOCK))  # zeros for a batch without sensor noise
         status, message = self._loop(buf, progress, profile)
         return [self._result(buf, j, status, message) for j in range(n)]
 
@@ -437,8 +488,8 @@ class AttitudeLoop:
                         physics += clock() - t0
                 elif code == RESET:
                     buf.ctrl_s[:] = self.controller.reset(0.0, buf.estimate(), self.guidance(0.0))
-                elif code == REFILL and b.noise.any:
-                    buf.noise[:] = b.noise.block(buf.noise.shape[0])
+                elif code == REFILL and b.sensors.any:
+                    buf.noise[:] = b.sensors.block(buf.noise.shape[0])
                 elif code == DIVERGED:
                     status, message = Status.NON_FINITE, (
                         f"physics diverged: MuJoCo reported a bad state or acceleration by t = {d.time!r} s "
@@ -487,6 +538,9 @@ class _Buffers:
         self.A = A
         self.sat_i, self.sat_f = _pack_satellites(A)
         self.noise = noise
+        sens = b.sensors
+        self.sens_p = (sens.st_f, sens.schedule(loop.dt), sens.outages, sens.gyro_f)
+        self.sens_s = sens.initial_state()
         self.bus = np.zeros(_bus_size(n, self.W, self.n_sig))
         self.flags = np.zeros((n, 4), dtype=np.int64)
         self.flags[:, ALIVE] = 1
@@ -514,7 +568,8 @@ class _Buffers:
         A = self.A
         model, design = loop.controller.params
         return (loop.n_steps, loop.dt, loop.h, loop.n_sub, loop.batch.applies_per_step, self.P, self.W, self.n_sig,
-                A.qpos, A.qvel, A.qfrc_applied, A.ctrl, A.warnings, self.sat_i, self.sat_f, A.G, A.G_pinv, self.noise,
+                A.qpos, A.qvel, A.qfrc_applied, A.ctrl, A.warnings, self.sat_i, self.sat_f, A.G, A.G_pinv, self.sens_p,
+                self.sens_s, self.noise,
                 self.bus, self.flags, loop.navigation.params, self.nav_s, loop.guidance.params, model, design,
                 self.ctrl_s, self.watch_f, self.watch_i, self.acc, self.stop_info, self.shared, self.truth,
                 self.sig_log, self.box)
@@ -522,7 +577,7 @@ class _Buffers:
     def estimate(self) -> Estimate:
         """The navigation estimate now (views into the bus)."""
         n, W = self.flags.shape[0], self.W
-        o = 9 + n * (4 + 3 + W)
+        o = 9 + n * (MEAS_WIDTH + W)
         s, w, ws = (self.bus[o : o + 3 * n], self.bus[o + 3 * n : o + 6 * n], self.bus[o + 6 * n : o + (6 + W) * n])
         return Estimate(s.reshape(n, 3), w.reshape(n, 3), ws.reshape(n, W))
 

@@ -1,7 +1,8 @@
 r"""Metrics of an attitude run, accumulated at every control step in compiled code, and the results table.
 
 The loop calls :func:`accumulate` for every satellite and control step (the true attitude, the
-funnel ratio, the torques, the panels and wheels), so a Monte Carlo batch needs no time series at all;
+navigated and true funnel ratios, the knowledge error, the torques, the panels and wheels), so a Monte
+Carlo batch needs no time series at all;
 :func:`finalize` turns the accumulators into the metrics of ``summary.json`` (``docs/attitude.md``,
 "Metrics"). The tests compute every metric again from the logged series with numpy.
 
@@ -21,8 +22,9 @@ __all__ = ["ATTITUDE_HEADER", "MetricsSetup", "accumulate", "attitude_table", "f
 # Columns of the accumulators (N, N_ACC).
 (ERR_AT_T, MAX_ERR_AFTER_T, FINAL_ERR, LAST_ABOVE_1, LAST_ABOVE_0P1, LAST_ABOVE_0P01, MIN_MARGIN, BREACHED, PEAK_TAU,
  PEAK_TAU_CMD, TAU_SQ, TV, PREV_X, PREV_Y, PREV_Z, PEAK_PANEL, RESIDUAL_PANEL, PEAK_WHEEL, PEAK_CMD_FINITE,
- CLIPPED_STEPS, N_KEPT) = range(21)
-N_ACC = 21
+ CLIPPED_STEPS, N_KEPT, ERR_SQ_AFTER_T, N_AFTER_T, MAX_KNOW_AFTER_T, KNOW_SQ_AFTER_T, MIN_TRUE_MARGIN,
+ CLIPPED_AFTER_T) = range(27)
+N_ACC = 27
 _LEVELS = (1.0, 0.1, 0.01)  # deg, the "time below" levels (columns LAST_ABOVE_*)
 
 
@@ -32,6 +34,8 @@ def new_accumulators(n_sat: int) -> np.ndarray:
     acc[:, MAX_ERR_AFTER_T] = -math.inf
     acc[:, (LAST_ABOVE_1, LAST_ABOVE_0P1, LAST_ABOVE_0P01)] = -1.0
     acc[:, MIN_MARGIN] = math.inf
+    acc[:, MIN_TRUE_MARGIN] = math.inf
+    acc[:, MAX_KNOW_AFTER_T] = -math.inf
     acc[:, RESIDUAL_PANEL] = -math.inf
     return acc
 
@@ -45,14 +49,21 @@ def _nanmax(a, v):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def accumulate(acc, k, k_at_T, k_after_T, err_deg, ratio_max, tau, tau_cmd, clipped, panel_angle, wheel_speed):
-    """Add control step k of one satellite: pointing error (deg), max_i |e_i|/ρ, the applied and commanded
-    torques (3,), whether a limit cut the command, hinge angles (P,), wheel speeds (W,)."""
+def accumulate(acc, k, k_at_T, k_after_T, err_deg, ratio_max, ratio_true, know_deg, tau, tau_cmd, clipped,
+               panel_angle, wheel_speed):
+    """Add control step k of one satellite: true pointing error (deg), max_i |e_i|/ρ of the navigated error (the
+    controller's funnel) and of the true error, the knowledge error (deg), the applied and commanded torques
+    (3,), whether a limit cut the command, hinge angles (P,), wheel speeds (W,)."""
     if k == k_at_T:
         acc[ERR_AT_T] = err_deg
     after = k >= k_after_T
     if after:
         acc[MAX_ERR_AFTER_T] = max(acc[MAX_ERR_AFTER_T], err_deg)
+        acc[ERR_SQ_AFTER_T] += err_deg * err_deg
+        acc[MAX_KNOW_AFTER_T] = max(acc[MAX_KNOW_AFTER_T], know_deg)
+        acc[KNOW_SQ_AFTER_T] += know_deg * know_deg
+        acc[N_AFTER_T] += 1.0
+    acc[MIN_TRUE_MARGIN] = min(acc[MIN_TRUE_MARGIN], 1.0 - ratio_true)
     acc[FINAL_ERR] = err_deg
     for c, level in ((LAST_ABOVE_1, 1.0), (LAST_ABOVE_0P1, 0.1), (LAST_ABOVE_0P01, 0.01)):
         if err_deg >= level:
@@ -76,6 +87,8 @@ def accumulate(acc, k, k_at_T, k_after_T, err_deg, ratio_max, tau, tau_cmd, clip
             acc[PEAK_CMD_FINITE] = max(acc[PEAK_CMD_FINITE], abs(tau_cmd[i]))
         if clipped:
             acc[CLIPPED_STEPS] += 1.0
+            if after:
+                acc[CLIPPED_AFTER_T] += 1.0
     for i in range(panel_angle.size):
         a = abs(panel_angle[i])
         acc[PEAK_PANEL] = max(acc[PEAK_PANEL], a)
@@ -143,7 +156,11 @@ def finalize(acc: np.ndarray, setup: MetricsSetup) -> dict:
         "time_below_1deg_s": _time_below(acc[LAST_ABOVE_1], n, dt),
         "time_below_0p1deg_s": _time_below(acc[LAST_ABOVE_0P1], n, dt),
         "time_below_0p01deg_s": _time_below(acc[LAST_ABOVE_0P01], n, dt),
+        "rms_pointing_error_after_T_deg": math.sqrt(acc[ERR_SQ_AFTER_T] / acc[N_AFTER_T]) if after else None,
+        "max_knowledge_error_after_T_deg": float(acc[MAX_KNOW_AFTER_T]) if after else None,
+        "rms_knowledge_error_after_T_deg": math.sqrt(acc[KNOW_SQ_AFTER_T] / acc[N_AFTER_T]) if after else None,
         "funnel_margin_min": float(acc[MIN_MARGIN]) if n else None,
+        "true_funnel_margin_min": float(acc[MIN_TRUE_MARGIN]) if n else None,
         "funnel_breached": bool(acc[BREACHED]),
         "peak_torque_Nm": float(acc[PEAK_TAU]) if n else None,
         "peak_torque_cmd_Nm": float(acc[PEAK_TAU_CMD]) if n else None,
@@ -154,6 +171,7 @@ def finalize(acc: np.ndarray, setup: MetricsSetup) -> dict:
         "peak_wheel_speed_rad_s": float(acc[PEAK_WHEEL]) if n and setup.n_wheels else None,
         "peak_commanded_torque_Nm": float(acc[PEAK_CMD_FINITE]) if n else None,
         "saturated_time_s": float(acc[CLIPPED_STEPS] * dt),
+        "saturated_time_after_T_s": float(acc[CLIPPED_AFTER_T] * dt),
         "sim_time_s": (n - 1) * dt if n else 0.0,
     }
     if m["peak_torque_cmd_Nm"] is not None and math.isnan(m["peak_torque_cmd_Nm"]):

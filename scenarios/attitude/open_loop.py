@@ -34,7 +34,7 @@ from sat_model.attitude import principal_angle
 from scenarios.attitude.guidance import StepReference
 from scenarios.attitude.loop import AttitudeLoop
 from scenarios.attitude.metrics import MetricsSetup
-from scenarios.attitude.navigation import PassThrough
+from scenarios.attitude.navigation import IdealNavigation
 from scenarios.config import ConfigError
 from scenarios.registry import RunContext, RunOutput, Scenario
 
@@ -286,7 +286,7 @@ def run(config: OpenLoopConfig, context: RunContext) -> RunOutput:
     setup = MetricsSetup(dt=dt, T=config.t_final, n_steps=n_steps + 1, precision_deg=180.0, margin_target=-1.0,
                          torque_limit=float(np.max(limit)) if np.isfinite(np.max(limit)) else 0.0,
                          n_panels=len(params.panels), n_wheels=len(params.wheels))
-    loop = AttitudeLoop(batch, PassThrough(), StepReference(axis=(0.0, 0.0, 1.0), angle=0.0),
+    loop = AttitudeLoop(batch, IdealNavigation(), StepReference(axis=(0.0, 0.0, 1.0), angle=0.0),
                         TorqueSchedule(config.open_loop), period=dt, t_final=n_steps * dt,
                         yardstick=pptc.Constant(math.pi), metrics=setup, keep_state=True)
     wall0 = time.perf_counter()

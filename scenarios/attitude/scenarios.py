@@ -30,7 +30,7 @@ from scenarios.attitude.control import AttitudeController, DSCAttitude, MRPFeedb
 from scenarios.attitude.guidance import GroundScan, Guidance, SmoothEigenaxisSlew, StepReference
 from scenarios.attitude.loop import SHARED_COLUMNS, AttitudeLoop, AttitudeResult, truth_layout
 from scenarios.attitude.metrics import MetricsSetup, attitude_table
-from scenarios.attitude.navigation import PassThrough
+from scenarios.attitude.navigation import MEKF, IdealNavigation, RawSensors, farrenkopf
 from scenarios.config import ConfigError
 from scenarios.registry import RunContext, RunOutput, Scenario
 from scenarios.resources import check_memory
@@ -105,11 +105,11 @@ class ControllerConfig:
     P: float = 400.0  # N m s, MRP feedback
     T: float = 30.0  # s, prescribed time
     rho_0_deg: float = 1.0  # deg, funnel ρ(0) per axis (eq:mu with μ₀ = ρ₀)
-    rho_T_deg: float = 0.005  # deg, funnel ρ(t ≥ T) per axis: √3·ρ_T bounds the pointing error after T
+    rho_T_deg: float = 0.0048  # deg, funnel ρ(t ≥ T) per axis of the navigated error (fitted to the sensors)
     upsilon_rho: float = 1.0  # υ_ρ, shape of ρ(t)
     sigma_bar: float = 4.0  # σ̄ > 1, final value of the rate function σ₁
     upsilon_sigma: float = 1.0  # υ_σ, shape of σ₁(t)
-    varsigma_z: tuple[float, ...] = (0.6, 3.0)  # (ς_z1 > 1/2, ς_z2), 1/s: outer and inner loop gains
+    varsigma_z: tuple[float, ...] = (0.6, 1.5)  # (ς_z1 > 1/2, ς_z2), 1/s: outer and inner loop gains
     varsigma_omega: float = 1.0  # ς_ω, 1/s, filter gain (eq:filter1)
     iota_theta: tuple[float, ...] = (0.05, 0.05)  # ι_ϑ per step, adaptation gains (eq:theta1, eq:thetan)
     iota_gamma: float = 0.1  # ι_γ, adaptation gain (eq:gamma1)
@@ -123,7 +123,7 @@ class ControllerConfig:
     psi_r_weight: float = 1.0  # ψ̂₂₂(r) = psi_r_weight·r
     # baselines on the same chains (pptc.baselines.AdaptiveDSC, x in rad): dsc = conventional adaptive DSC,
     # ppc-exp = the same with s₁ = atanh(e/ρ) and ρ = (ρ₀ − ρ_T)e^{−lt} + ρ_T, l = −ln(0.01)/T
-    dsc_k: tuple[float, ...] = (0.6, 3.0)  # 1/s, constant gains k₁, k₂ (dsc); ppc-exp uses k₁·ρ_T (rad)
+    dsc_k: tuple[float, ...] = (0.6, 1.5)  # 1/s, constant gains k₁, k₂ (dsc; = varsigma_z); ppc-exp uses k₁·ρ_T (rad)
     dsc_a: tuple[float, ...] = (1.0, 1.0)  # Young's constants a_i of the adaptive bound
     dsc_tau: float = 0.05  # s, linear filter time constant τ
     dsc_iota: tuple[float, ...] = (0.05, 0.05)  # adaptation gains ι_i
@@ -214,6 +214,52 @@ class SpacecraftConfig:
 
 
 @dataclass(frozen=True)
+class NavigationConfig:
+    """What the controllers believe: the same navigation for every controller (docs/attitude.md, "Navigation")."""
+
+    kind: Literal["mekf", "raw", "ideal"] = "mekf"  # mekf: the filter | raw: the measurements | ideal: the true state
+    initial_bias_std_deg_h: float = 1.0  # deg/h, the filter's prior 1σ of the gyro bias per axis (it starts at 0)
+    measurement_noise_scale: float = 1.0  # the filter's star-tracker 1σ = this × the spacecraft file's
+    process_noise_scale: float = 1.0  # the filter's gyro σ_v, σ_u = this × the spacecraft file's
+    design_check: bool = True  # refuse a funnel the navigation error does not fit (the design rule of docs/attitude.md)
+
+    def __post_init__(self):
+        for name in ("initial_bias_std_deg_h", "measurement_noise_scale", "process_noise_scale"):
+            _finite(f"navigation.{name}", getattr(self, name))
+            _above(f"navigation.{name}", getattr(self, name), 0.0)
+
+    def build(self, params: list[SatelliteParams], dt: float):
+        """The navigation of ``kind`` for these spacecraft at control period dt."""
+        if self.kind == "ideal":
+            return IdealNavigation()
+        if self.kind == "raw":
+            return RawSensors()
+        R = np.stack([_star_tracker_R(p) for p in params]) * self.measurement_noise_scale ** 2
+        g = [p.sensors.gyro for p in params]
+        latency = max(round(p.sensors.star_tracker.latency / dt) for p in params)
+        return MEKF(R, self.process_noise_scale * np.array([x.angle_random_walk for x in g]),
+                    self.process_noise_scale * np.array([x.rate_random_walk for x in g]),
+                    self.initial_bias_std_deg_h * DEG / 3600.0, latency)
+
+    def knowledge_std(self, p: SatelliteParams) -> np.ndarray:
+        """The 1σ knowledge error this navigation predicts per B axis, rad (the design rule's σ_k): 0 for the ideal
+        one, the star tracker's noise for raw, Farrenkopf's steady state (pre-update) of each axis for the MEKF."""
+        if self.kind == "ideal":
+            return np.zeros(3)
+        sn = np.sqrt(np.diag(_star_tracker_R(p)))
+        if self.kind == "raw":
+            return sn
+        st, g = p.sensors.star_tracker, p.sensors.gyro
+        return np.array([math.sqrt(farrenkopf(x, g.angle_random_walk, g.rate_random_walk, st.period)[0]) for x in sn])
+
+
+def _star_tracker_R(p: SatelliteParams) -> np.ndarray:
+    st = p.sensors.star_tracker
+    b = np.asarray(st.boresight_B)
+    return st.cross_boresight_std ** 2 * (np.eye(3) - np.outer(b, b)) + st.about_boresight_std ** 2 * np.outer(b, b)
+
+
+@dataclass(frozen=True)
 class UncertaintyConfig:
     inertia_scale: tuple[float, ...] = (1.0, 1.0, 1.0)  # J0 = J_locked · diag(inertia_scale): the controller's model
     panel_stiffness_scale: float = 1.0  # true panel stiffness = the file's × this (the controller ignores panels)
@@ -234,6 +280,7 @@ class SlewConfig:
     control: ControlConfig = field(default_factory=ControlConfig)
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     precision_deg: float = 0.01  # target: pointing error for all t ≥ T
     margin_target: float = 0.1  # target: funnel_margin_min
@@ -343,6 +390,7 @@ class Built:
     config: SlewConfig
     params: list[SatelliteParams]
     controller: AttitudeController
+    navigation: object
     guidance: Guidance
     yardstick: pptc.TimeFunction
     metrics: MetricsSetup
@@ -351,7 +399,7 @@ class Built:
         cfg = self.config
         batch = SatelliteBatch(self.params, spacing=0.0,
                                options=PhysicsOptions(integrator=cfg.physics.integrator, timestep=cfg.physics.timestep))
-        return AttitudeLoop(batch, PassThrough(), self.guidance, self.controller, period=cfg.control.period,
+        return AttitudeLoop(batch, self.navigation, self.guidance, self.controller, period=cfg.control.period,
                             t_final=cfg.t_final, yardstick=self.yardstick, metrics=self.metrics, log=log)
 
 
@@ -372,6 +420,7 @@ def build(cfg: SlewConfig, params: list[SatelliteParams], *, nominal_inertia: np
     J0 = (np.stack([p.locked_inertia_B @ scale for p in params]) if nominal_inertia is None
           else np.asarray(nominal_inertia, dtype=float))
     controller = build_controller(cfg.controller, J0, params)
+    navigation = _navigation(cfg, params, controller)
     guidance = cfg.reference.guidance()
     yardstick = cfg.controller.pptc_design().funnel
     _check_start(cfg, controller, guidance, initial_sigma_BN, len(params))
@@ -381,7 +430,47 @@ def build(cfg: SlewConfig, params: list[SatelliteParams], *, nominal_inertia: np
     setup = MetricsSetup(dt=cfg.control.period, T=cfg.controller.T, n_steps=steps, precision_deg=cfg.precision_deg,
                          margin_target=cfg.margin_target, torque_limit=_torque_limit(params[0]),
                          n_panels=len(params[0].panels), n_wheels=len(params[0].wheels))
-    return Built(cfg, list(params), controller, guidance, yardstick, setup)
+    return Built(cfg, list(params), controller, navigation, guidance, yardstick, setup)
+
+
+def _navigation(cfg: SlewConfig, params: list[SatelliteParams], controller: AttitudeController):
+    """The navigation of the config, once its sensors fit the control period and the funnel fits the navigation."""
+    dt = cfg.control.period
+    for p in params:
+        x = p.sensors.star_tracker.period / dt
+        if abs(x - round(x)) > 1e-9 * max(1.0, x) or round(x) < 1:
+            raise ConfigError(f"spacecraft: sensors.star_tracker.period = {p.sensors.star_tracker.period:g} s must be "
+                              f"a whole multiple of control.period = {dt:g} s (the loop reads the sensors every step)")
+    nav = cfg.navigation
+    if nav.kind == "mekf" and not (params[0].sensors.star_tracker.cross_boresight_std > 0
+                                   and params[0].sensors.star_tracker.about_boresight_std > 0):
+        raise ConfigError("navigation.kind = 'mekf' needs a star tracker with noise (spacecraft: "
+                          "sensors.star_tracker.cross_boresight_std and about_boresight_std > 0); for exact sensors "
+                          "use navigation.kind = 'ideal'")
+    if nav.design_check and controller.funnel is not None:
+        _check_design_rule(cfg, params[0])
+    return nav.build(params, dt)
+
+
+def _check_design_rule(cfg: SlewConfig, p: SatelliteParams) -> None:
+    """The funnel designed for the sensors (docs/attitude.md, "A funnel designed for the sensors"): the navigation's
+    3σ knowledge error takes at most half of ρ_T on every axis, and ρ_T plus it meets the precision target."""
+    c = cfg.controller
+    sk = cfg.navigation.knowledge_std(p) / DEG  # deg
+    axis = int(np.argmax(sk))
+    if 3.0 * sk[axis] > 0.5 * c.rho_T_deg:
+        raise ConfigError(
+            f"controller.rho_T_deg = {c.rho_T_deg:g}° is too narrow for navigation.kind = {cfg.navigation.kind!r} with "
+            f"this spacecraft's star tracker: the predicted knowledge error 3σ = {3 * sk[axis]:.3g}° about B axis "
+            f"{'xyz'[axis]} must be at most half of it (rho_T_deg >= {6 * sk[axis]:.3g}°); use the filter "
+            "(navigation.kind = 'mekf'), a better sensor, a wider funnel, or navigation.design_check = false")
+    bound = float(np.sqrt(np.sum((c.rho_T_deg + 3.0 * sk) ** 2)))
+    if bound > cfg.precision_deg:
+        raise ConfigError(
+            f"controller.rho_T_deg = {c.rho_T_deg:g}° with navigation.kind = {cfg.navigation.kind!r} guarantees a "
+            f"true pointing error after T of |ρ_T + 3σ_k| = {bound:.4g}° (3σ knowledge error per axis "
+            f"{', '.join(f'{3 * x:.3g}' for x in sk)}°), above precision_deg = {cfg.precision_deg:g}°; narrow the "
+            "funnel, improve the sensors, or set navigation.design_check = false")
 
 
 def _check_log_size(cfg: SlewConfig, steps: int, params: list[SatelliteParams], controller) -> None:

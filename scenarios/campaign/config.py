@@ -100,7 +100,8 @@ class InitialStateDispersion:
 
 @dataclass(frozen=True)
 class SensorDispersion:
-    """Gyro bias per sample; the noise levels are the scenario's ``sensors``, the noise seed is per sample."""
+    """Gyro bias per sample (on top of the spacecraft's own initial-bias draw); the noise levels are the
+    spacecraft's, the noise seed is per sample."""
 
     distribution: Literal["uniform", "normal"] = "normal"  # uniform: δ in ±spread; normal: 1σ = spread, ±3σ
     gyro_bias: float = 0.0  # rad/s, per body axis, added to the scenario's sensors.gyro_bias_B

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sat_model.params import Disturbance, Gyro, Hub, Panel, SatelliteParams
+from sat_model.params import Disturbance, Hub, Panel, SatelliteParams
 from scenarios.attitude.scenarios import SlewConfig, spacecraft_params
 from scenarios.campaign.config import TRUNCATION_SIGMA, CampaignError, MonteCarloConfig
 
@@ -103,8 +103,9 @@ def _draw_sensors(campaign: MonteCarloConfig, index: int, nominal: SatellitePara
         drawn[f"gyro_bias_{a}_rad_s"] = float(b)
     drawn["sensor_noise_seed"] = noise_seed
     # the noise is pinned to the sample (stream 0 of its own seed), not to its position in a batch
-    return dataclasses.replace(nominal.sensors, gyro=Gyro(noise_std=nominal.sensors.gyro.noise_std,
-                                                          bias_B=tuple(bias.tolist())), seed=noise_seed, stream=0)
+    # (the gyro's initial_bias_max draw, if any, comes from the sample's own noise seed, on top of this)
+    gyro = dataclasses.replace(nominal.sensors.gyro, bias_B=tuple(bias.tolist()))
+    return dataclasses.replace(nominal.sensors, gyro=gyro, seed=noise_seed, stream=0)
 
 
 def _draw_disturbance(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, drawn: dict) -> Disturbance:
