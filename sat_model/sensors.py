@@ -38,7 +38,7 @@ from sat_model.attitude_kernels import (
     rotation_vector_to_quat_into,
 )
 
-__all__ = ["NOISE_PER_SAMPLE", "SENSOR_STATE", "SensorSuite", "sense_into"]
+__all__ = ["NOISE_PER_SAMPLE", "SENSOR_STATE", "SensorSuite", "latency_steps", "sense_into"]
 
 NOISE_PER_SAMPLE = 9  # standard normal deviates per satellite and sample: δφ (3), the gyro's n_v (3), n_u (3)
 # the sensors' state per satellite: β (3), q_BN at the previous sample (4), the star-tracker sample in flight
@@ -140,6 +140,11 @@ def sense_into(k, dt, qpos, qvel, iq_quat, iv_rot, iv_wheel, st_f, st_i, outages
             wheel_out[j, i] = qvel[iv_wheel[j, i]]
 
 
+def latency_steps(latency: float, dt: float) -> int:
+    """A latency in whole samples of ``dt``, rounded up: a sample waits for the first read after its delivery."""
+    return math.ceil(latency / dt - 1e-9)
+
+
 def _sqrt_R(st) -> np.ndarray:
     b = np.asarray(st.boresight_B, dtype=float)
     P = np.outer(b, b)
@@ -204,7 +209,7 @@ class SensorSuite:
             if abs(x - round(x)) > 1e-9 * max(1.0, x) or round(x) < 1:
                 raise ValueError(f"sensors.star_tracker.period = {st.period:g} s must be a whole multiple of the "
                                  f"sampling period {dt:g} s")
-            out[j] = round(x), math.ceil(st.latency / dt - 1e-9)
+            out[j] = round(x), latency_steps(st.latency, dt)
         return out
 
     def initial_state(self) -> np.ndarray:

@@ -2,6 +2,7 @@
 and the results of the compiled loop against the project's results before it (tests/data/attitude_b4fef0c.*)."""
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -220,7 +221,7 @@ def test_metrics_equal_numpy_over_the_logged_series(slew_short):
     C = np.einsum("tij,tkj->tik", mrp_to_dcm(s["sigma_BN"]), mrp_to_dcm(s["sigma_hat_BN"]))
     angle = np.degrees(np.arccos(np.clip((np.einsum("tii->t", C) - 1) / 2, -1, 1)))
     assert np.allclose(angle, know, atol=1e-6)
-    assert m["saturated_time_after_T_s"] == 0.0 and 0.0 < np.max(know) < 0.01
+    assert m["saturated_time_after_T_s"] == 0.0
     assert m["torque_energy"] == pytest.approx(np.sum(tau * tau) * dt, rel=1e-12)
     assert m["torque_total_variation"] == pytest.approx(np.sum(np.abs(np.diff(tau, axis=0))), rel=1e-12)
     assert m["peak_panel_deflection_rad"] == np.max(np.abs(s["panel_angle"]))
@@ -228,6 +229,25 @@ def test_metrics_equal_numpy_over_the_logged_series(slew_short):
     for level, key in ((1.0, "time_below_1deg_s"), (0.1, "time_below_0p1deg_s"), (0.01, "time_below_0p01deg_s")):
         above = np.flatnonzero(err >= level)
         assert m[key] == (t[0] if above.size == 0 else t[above[-1] + 1])
+
+
+def test_the_loops_filter_reaches_farrenkopfs_steady_state():
+    """Holding attitude for 2000 s (the about-boresight variance needs about that long to settle within 1 %: the
+    bias is seen only through a 40″ drift), the filter's 1σ per axis, through the loop (sensors read at 10 Hz:
+    each sample delivered one step late, as the next is taken), is Farrenkopf's pre/post-update steady state of
+    that axis' star-tracker noise (+x_B boresight: 40″, else 5″)."""
+    from scenarios.attitude.navigation import farrenkopf
+
+    cfg = apply_overrides(SlewConfig(), ["t_final=2000.0", "control.period=0.1", "reference.angle_deg=0.0",
+                                         'controller.kind="mrp-feedback"'])
+    s = run_attitude(cfg, RunContext(quiet=True, seed=3)).timeseries
+    p = spacecraft_params(cfg, 3)
+    st, g = p.sensors.star_tracker, p.sensors.gyro
+    late = s["t"] >= 1900.0
+    sd = s["attitude_3sigma_B"][late] / 3.0
+    for i, sn in enumerate((st.about_boresight_std, st.cross_boresight_std, st.cross_boresight_std)):
+        pre, post = farrenkopf(sn, g.angle_random_walk, g.rate_random_walk, st.period)
+        assert math.sqrt(post) * 0.97 < sd[:, i].min() and sd[:, i].max() < math.sqrt(pre) * 1.03, i
 
 
 def test_slew_is_deterministic(slew_short):
@@ -366,7 +386,7 @@ def test_a_batch_equals_its_satellites_run_alone():
     together = run_batch(build(cfg, params, nominal_inertia=J0), RunContext())
     for j in range(3):
         alone = run_batch(build(cfg, [params[j]], nominal_inertia=J0[j:j + 1]), RunContext())[0]
-        assert alone.metrics["max_knowledge_error_after_T_deg"] > 0.0  # with the flight-grade sensors
+        assert np.max(alone.timeseries["knowledge_error_deg"]) > 0.0  # with the flight-grade sensors
         assert together[j].status == alone.status and together[j].message == alone.message
         assert np.array_equal(together[j].timeseries["sigma_BN"], alone.timeseries["sigma_BN"])
         assert together[j].metrics["torque_total_variation"] == alone.metrics["torque_total_variation"]

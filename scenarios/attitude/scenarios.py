@@ -25,6 +25,7 @@ import pptc
 from sat_model.mjcf import PhysicsOptions
 from sat_model.params import SatelliteParams, load_satellite_params
 from sat_model.satellite import SatelliteBatch
+from sat_model.sensors import latency_steps
 from scenarios.attitude.chains import AttitudeChain
 from scenarios.attitude.control import AttitudeController, DSCAttitude, MRPFeedback, PPTCAttitude
 from scenarios.attitude.guidance import GroundScan, Guidance, SmoothEigenaxisSlew, StepReference
@@ -236,7 +237,7 @@ class NavigationConfig:
             return RawSensors()
         R = np.stack([_star_tracker_R(p) for p in params]) * self.measurement_noise_scale ** 2
         g = [p.sensors.gyro for p in params]
-        latency = max(round(p.sensors.star_tracker.latency / dt) for p in params)
+        latency = max(latency_steps(p.sensors.star_tracker.latency, dt) for p in params)
         return MEKF(R, self.process_noise_scale * np.array([x.angle_random_walk for x in g]),
                     self.process_noise_scale * np.array([x.rate_random_walk for x in g]),
                     self.initial_bias_std_deg_h * DEG / 3600.0, latency)
