@@ -193,8 +193,9 @@ def test_view_without_display_says_how_to_serve(tmp_path):
 
 
 def test_compare_writes_one_table(tmp_path):
+    # ideal sensors: with the flight-grade ones the exponential-funnel PPC breaches (exit 1; docs/attitude.md)
     p = run("compare", "slew", "--out", str(tmp_path), "--no-record", "--set", "t_final=31.0",
-            "--set", "control.period=0.05")
+            "--set", "control.period=0.05", "--set", 'navigation.kind="ideal"')
     assert p.returncode == 0, p.stderr
     c = json.loads((tmp_path / "comparison.json").read_text())
     assert set(c["metrics"]) == {"pptc", "mrp-feedback", "dsc", "ppc-exp"}

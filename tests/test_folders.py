@@ -226,7 +226,7 @@ def test_compare_lists_a_refused_controller_and_runs_the_others(tmp_path, capsys
 
 def test_config_prints_every_key_and_refuses_an_unknown_scenario(capsys):
     code, text, _ = run_cli(capsys, "config", "slew")
-    assert code == 0 and "rho_T_deg = 0.005" in text
+    assert code == 0 and "rho_T_deg = 0.0048" in text
     code, _, err = run_cli(capsys, "config", "nope")
     assert code == 2 and "unknown scenario 'nope'" in err
 

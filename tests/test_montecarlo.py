@@ -267,7 +267,9 @@ def test_only_reruns_one_sample_alone(reference, tmp_path, capsys):
 
 def test_failing_samples_are_listed_with_their_parameters(tmp_path):
     out = tmp_path / "fail"
-    assert main(cli_args(out, "--set", "scenario.precision_deg=0.0004", samples=2)) == 1  # exit 1: rate not met
+    # a target tighter than the design guarantees (the design rule is switched off to let it run)
+    off = ("--set", "scenario.navigation.design_check=false")
+    assert main(cli_args(out, "--set", "scenario.precision_deg=0.0004", *off, samples=2)) == 1  # exit 1: rate not met
     s = json.loads((out / "summary.json").read_text())
     rows, _ = read_rows(out)
     failing = sorted(i for i, r in rows.items() if not r["pass"])
@@ -350,13 +352,14 @@ def test_disturbance_and_gyro_bias_dispersions():
 
 
 def test_sensor_noise_is_pinned_to_the_sample_and_batches(tmp_path):
-    c = tiny(samples=2, extra=['scenario.spacecraft.overrides=["sensors.gyro.noise_std = 1e-6", '
-                               '"sensors.star_tracker.noise_std = 1e-6"]'])
+    c = tiny(samples=2)  # the default spacecraft's flight-grade sensors
     run_campaign("slew", c, tmp_path, batch=50)  # Sensors.stream pins each sample's noise to itself: one batch
     rows, _ = read_rows(tmp_path)
     assert rows[0]["params"]["sensor_noise_seed"] != rows[1]["params"]["sensor_noise_seed"]
     assert rerun_sample(c, 1)[0]["metrics"] == rows[1]["metrics"]
-    assert rows[0]["metrics"] != run_sample_batch(tiny(samples=2), [0])[0]["metrics"]  # the noise acts
+    ideal = tiny(samples=2, extra=['scenario.navigation.kind="ideal"'])
+    assert rows[0]["metrics"] != run_sample_batch(ideal, [0])[0]["metrics"]  # the noise acts
+    assert rows[0]["metrics"]["max_knowledge_error_after_T_deg"] > 0.0
 
 
 def test_help_names_every_option():

@@ -49,7 +49,7 @@ def severity(row: dict) -> tuple:
 def _brief(row: dict) -> dict:
     failed = [c for c, ok in row["criteria"].items() if not ok]
     keys = ("funnel_margin_min", "pointing_error_at_T_deg", "max_pointing_error_after_T_deg",
-            "peak_commanded_torque_Nm", "saturated_time_s", "residual_vibration_rad")
+            "max_knowledge_error_after_T_deg", "peak_commanded_torque_Nm", "saturated_time_s", "residual_vibration_rad")
     return {"index": row["index"], "pass": row["pass"], "status": row["status"], "message": row["message"],
             "failed_criteria": failed, "metrics": {k: row["metrics"].get(k) for k in keys}, "params": row["params"]}
 
@@ -126,9 +126,10 @@ def summary_table(summary: dict) -> str:
     for c, r in summary["criteria"].items():
         lines.append(f"  {c:<20} {r['count']:>6}/{r['of']}")
     lines.append(f"{'metric':<34} {'p1':>10} {'p50':>10} {'p99':>10} {'worst':>10}")
-    for k, low_is_bad in (("funnel_margin_min", True), ("pointing_error_at_T_deg", False),
-                          ("max_pointing_error_after_T_deg", False), ("peak_commanded_torque_Nm", False),
-                          ("residual_vibration_rad", False)):
+    for k, low_is_bad in (("funnel_margin_min", True), ("true_funnel_margin_min", True),
+                          ("pointing_error_at_T_deg", False), ("max_pointing_error_after_T_deg", False),
+                          ("max_knowledge_error_after_T_deg", False), ("peak_commanded_torque_Nm", False),
+                          ("torque_total_variation", False), ("residual_vibration_rad", False)):
         s = summary["metrics"].get(k, {})
         if s.get("n"):
             worst = s["min"] if low_is_bad else s["max"]

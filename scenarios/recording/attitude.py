@@ -9,7 +9,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from pptc.status import Status
-from sat_model.attitude import dcm_to_quat, mrp_to_quat
+from sat_model.attitude import dcm_to_quat, mrp_error, mrp_to_quat
 from sat_model.params import SatelliteParams
 from scenarios.recording import Recording
 from scenarios.registry import RunOutput
@@ -49,7 +49,7 @@ def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
 def _blueprint() -> rrb.Blueprint:
     """The 3D view and the events; the funnels and the pointing error; the other signals in tabs."""
     axes = "xyz"
-    err_views = [rrb.TimeSeriesView(origin=f"/att/err/{a}", name=f"e_{a} = 4 sigma_BR,{a} inside ±rho [deg]")
+    err_views = [rrb.TimeSeriesView(origin=f"/att/err/{a}", name=f"e_{a} true and navigated inside ±rho [deg]")
                  for a in axes]
     bp = rrb.Blueprint(
         rrb.Horizontal(
@@ -63,6 +63,10 @@ def _blueprint() -> rrb.Blueprint:
             rrb.Vertical(*err_views, rrb.TimeSeriesView(origin="/att/pointing", name="log10 pointing error [deg]")),
             rrb.Tabs(
                 rrb.TimeSeriesView(origin="/act/torque", name="torque tau_B with limits [N m]"),
+                *[rrb.TimeSeriesView(origin=f"/nav/knowledge/{a}", name=f"knowledge error {a}, filter 3 sigma [arcsec]")
+                  for a in axes],
+                rrb.TimeSeriesView(origin="/nav/bias", name="gyro bias estimate with 3 sigma [deg/h]"),
+                rrb.TimeSeriesView(origin="/nav/star_tracker", name="star-tracker sample errors [arcsec]"),
                 rrb.TimeSeriesView(origin="/att/omega", name="omega_BN_B and reference [deg/s]"),
                 rrb.TimeSeriesView(origin="/flex", name="panel angles [rad]"),
                 rrb.TimeSeriesView(origin="/act/wheels", name="wheel speeds [rad/s]"),
@@ -121,8 +125,11 @@ def _signals(rec: Recording, out: RunOutput, params: SatelliteParams, s: dict, t
     pptc_run = "z" in s
     deg = 180.0 / np.pi
     for i, a in enumerate(axes):
-        rec.series(f"/att/err/{a}/e", t, s["e"][:, i] * deg, names=f"e_{a}")
+        rec.series(f"/att/err/{a}/e", t, s["e"][:, i] * deg, names=f"e_{a} true")
+        rec.series(f"/att/err/{a}/e_nav", t, s["e_nav"][:, i] * deg, names=f"e_{a} navigated (the law's)",
+                   colors=[(255, 170, 60)], width=1.0)
         rec.funnel(f"/att/err/{a}/funnel", t, s["rho"][:, i] * deg)
+    _navigation(rec, s, t)
     rec.series("/att/pointing_deg", t, s["pointing_error_deg"], names="pointing error [deg]")
     rec.series("/att/pointing/log10_error", t, np.log10(np.maximum(s["pointing_error_deg"], 1e-9)),
                names="log10(pointing error / deg)")
@@ -159,6 +166,26 @@ def _signals(rec: Recording, out: RunOutput, params: SatelliteParams, s: dict, t
                        names=[f"gamma_hat1_{a}" for a in axes])
         rec.series("/ctrl/estimates/r", t, s["r"], names=[f"r_{a}" for a in axes])
     return lim
+
+
+def _navigation(rec: Recording, s: dict, t: np.ndarray) -> None:
+    """The knowledge error (true − estimated attitude) against the filter's 3σ, the bias estimate, and each
+    star-tracker sample's error against the true attitude at its time stamp."""
+    arcsec = 180.0 / np.pi * 3600.0
+    for i, a in enumerate("xyz"):
+        rec.series(f"/nav/knowledge/{a}/error", t, s["knowledge_error_B"][:, i] * arcsec, names=f"knowledge error {a}")
+        rec.funnel(f"/nav/knowledge/{a}/3sigma", t, s["attitude_3sigma_B"][:, i] * arcsec, name="3 sigma")
+    deg_h = 180.0 / np.pi * 3600.0
+    rec.series("/nav/bias/estimate", t, s["bias_hat_B"] * deg_h, names=["bias_x", "bias_y", "bias_z"])
+    rec.series("/nav/bias/3sigma", t, s["bias_3sigma_B"] * deg_h, names=["3s_x", "3s_y", "3s_z"],
+               colors=[(150, 150, 150)] * 3, width=1.0)
+    stamp = s["star_tracker_time"]
+    got = np.flatnonzero(np.isfinite(stamp))
+    if got.size:
+        dt = t[1] - t[0] if t.size > 1 else 1.0
+        taken = np.clip(np.round(stamp[got] / dt).astype(int), 0, t.size - 1)
+        err = 4.0 * mrp_error(s["star_tracker_sigma_BN"][got], s["sigma_BN"][taken])  # ≈ the rotation vector
+        rec.series("/nav/star_tracker/error", t[taken], err * arcsec, names=["st_x", "st_y", "st_z"])
 
 
 def _events(rec: Recording, out: RunOutput, s: dict, t: np.ndarray, lim: float | None) -> None:
