@@ -449,11 +449,11 @@ def _navigation(cfg: SlewConfig, params: list[SatelliteParams], controller: Atti
                           "sensors.star_tracker.cross_boresight_std and about_boresight_std > 0); for exact sensors "
                           "use navigation.kind = 'ideal'")
     if nav.design_check and controller.funnel is not None:
-        _check_design_rule(cfg, params[0])
+        check_design_rule(cfg, params[0])
     return nav.build(params, dt)
 
 
-def _check_design_rule(cfg: SlewConfig, p: SatelliteParams) -> None:
+def check_design_rule(cfg: SlewConfig, p: SatelliteParams) -> None:
     """The funnel designed for the sensors (docs/attitude.md, "A funnel designed for the sensors"): the navigation's
     3σ knowledge error takes at most half of ρ_T on every axis, and ρ_T plus it meets the precision target."""
     c = cfg.controller
