@@ -421,3 +421,19 @@ def test_raw_star_tracker_samples_break_the_design_rule_and_the_filter_keeps_the
     filt = run_attitude(apply_overrides(SlewConfig(), five), RunContext(quiet=True, seed=4))
     assert filt.status == Status.COMPLETED, filt.message
     assert filt.metrics["max_pointing_error_after_T_deg"] < 0.01 and filt.metrics["saturated_time_s"] == 0.0
+
+
+@pytest.mark.slow
+def test_the_default_slew_meets_its_targets_with_the_flight_grade_sensors():
+    """Issue 13's targets on the default slew (5″/40″ star tracker, MEKF): funnel kept, true pointing error
+    ≤ 0.01° at every t ≥ T, torque total variation ≤ 3× MRP feedback's with the same navigation, peak ≤ 40 N m
+    and no sample at the limit after T."""
+    out = run_attitude(SlewConfig(), RunContext(quiet=True, seed=0))
+    mrp_cfg = apply_overrides(SlewConfig(), ['controller.kind="mrp-feedback"'])
+    mrp = run_attitude(mrp_cfg, RunContext(quiet=True, seed=0))
+    m = out.metrics
+    assert out.status == Status.COMPLETED, out.message
+    assert not m["funnel_breached"] and m["max_pointing_error_after_T_deg"] <= 0.01
+    assert m["max_knowledge_error_after_T_deg"] > 0.0  # the sensors are not ideal
+    assert m["torque_total_variation"] <= 3.0 * mrp.metrics["torque_total_variation"]
+    assert m["peak_torque_Nm"] <= 40.0 and m["saturated_time_after_T_s"] == 0.0 and m["saturated_time_s"] == 0.0

@@ -221,6 +221,20 @@ def test_make_run_job_writes_summary_trajectories_and_recording(tmp_path):
     assert np.max(np.abs(ts["torque_B"])) == pytest.approx(m["peak_torque_Nm"]) and m["peak_torque_Nm"] <= 40.0
     assert (tmp_path / "recording.rrd").stat().st_size > 10_000
     assert s["sim_time_s"] == 31.0 and s["wall_time_s"] > 0
+    # the navigation: true and knowledge errors apart, the estimate, its 3σ, the bias, the star-tracker samples
+    for k in ("rms_pointing_error_after_T_deg", "max_knowledge_error_after_T_deg", "rms_knowledge_error_after_T_deg",
+              "true_funnel_margin_min"):
+        assert m[k] is not None
+    for k in ("sigma_hat_BN", "e_nav", "knowledge_error_B", "attitude_3sigma_B", "bias_hat_B", "star_tracker_sigma_BN",
+              "star_tracker_time"):
+        assert k in ts.files
+    stamps = ts["star_tracker_time"][np.isfinite(ts["star_tracker_time"])]
+    assert np.allclose(np.diff(stamps), 0.1)  # 10 Hz samples, each logged once
+    from tests.rrd import entity_paths
+
+    paths = entity_paths(tmp_path / "recording.rrd")
+    assert {"/nav/knowledge/x/error", "/nav/knowledge/x/3sigma", "/nav/bias/estimate", "/nav/star_tracker/error",
+            "/att/err/z/e_nav"} <= set(paths)
 
 
 def _started(out: Path) -> bool:

@@ -244,11 +244,17 @@ MEASURED_20S = {
 LOOSE = ("u_max", "energy", "max_e_15_20", "max_w1_15_20", "max_e_after_T")
 
 
+# The exponential-funnel PPC's e(T) is a small value (15 % of its error after T) on its fast oscillation; it
+# moved by 0.3 % with a fresh install (scipy 1.17.1, numpy 2.4.6); every other entry stayed within a quarter
+# of its tolerance.
+LOOSE_ENTRIES = {("ppc-exp", "e_T"): 0.01}
+
+
 def _check_locked(out, measured):
     for name, row in measured.items():
         m = out.metrics[name]
         for key, value in row.items():
-            tol = 0.05 if key in LOOSE else 2e-3
+            tol = LOOSE_ENTRIES.get((name, key), 0.05 if key in LOOSE else 2e-3)
             assert m[key] == pytest.approx(value, rel=tol), (name, key, m[key])
 
 

@@ -213,7 +213,8 @@ def attitude_table(rows: dict[str, dict]) -> str:
     for name, m in rows.items():
         lines.append(
             f"{name:<14} {f(m['pointing_error_at_T_deg'], '10.3e')} {f(m['max_pointing_error_after_T_deg'], '10.3e')}"
-            f" {f(m.get('max_knowledge_error_after_T_deg'), '9.2e')} {f(m['time_below_1deg_s'], '7.2f')} {f(m['time_below_0p1deg_s'], '7.2f')}"
+            f" {f(m.get('max_knowledge_error_after_T_deg'), '9.2e')} {f(m['time_below_1deg_s'], '7.2f')}"
+            f" {f(m['time_below_0p1deg_s'], '7.2f')}"
             f" {f(m['time_below_0p01deg_s'], '7.2f')} {f(m['funnel_margin_min'], '7.3g')}"
             f" {f(m['peak_torque_Nm'], '8.2f')} {m['torque_energy']:>10.4g} {m['torque_total_variation']:>9.4g}"
             f" {m['peak_panel_deflection_rad']:>9.2e} {f(m['residual_vibration_rad'], '9.2e')}"

@@ -460,11 +460,12 @@ def check_design_rule(cfg: SlewConfig, p: SatelliteParams) -> None:
     sk = cfg.navigation.knowledge_std(p) / DEG  # deg
     axis = int(np.argmax(sk))
     if 3.0 * sk[axis] > 0.5 * c.rho_T_deg:
+        hint = "the filter (navigation.kind = 'mekf'), " if cfg.navigation.kind != "mekf" else ""
         raise ConfigError(
             f"controller.rho_T_deg = {c.rho_T_deg:g}° is too narrow for navigation.kind = {cfg.navigation.kind!r} with "
             f"this spacecraft's star tracker: the predicted knowledge error 3σ = {3 * sk[axis]:.3g}° about B axis "
-            f"{'xyz'[axis]} must be at most half of it (rho_T_deg >= {6 * sk[axis]:.3g}°); use the filter "
-            "(navigation.kind = 'mekf'), a better sensor, a wider funnel, or navigation.design_check = false")
+            f"{'xyz'[axis]} must be at most half of it (rho_T_deg >= {6 * sk[axis]:.3g}°); use {hint}a better "
+            "sensor, a wider funnel, or navigation.design_check = false")
     bound = float(np.sqrt(np.sum((c.rho_T_deg + 3.0 * sk) ** 2)))
     if bound > cfg.precision_deg:
         raise ConfigError(
