@@ -238,7 +238,8 @@ def test_the_loops_filter_reaches_farrenkopfs_steady_state():
     that axis' star-tracker noise (+x_B boresight: 40″, else 5″)."""
     from scenarios.attitude.navigation import farrenkopf
 
-    cfg = apply_overrides(SlewConfig(), ["t_final=2000.0", "control.period=0.1", "reference.angle_deg=0.0",
+    cfg = apply_overrides(SlewConfig(), ["t_final=2000.0", "control.period=0.1", "physics.timestep=0.01",
+                                         "reference.angle_deg=0.0",
                                          'controller.kind="mrp-feedback"'])
     s = run_attitude(cfg, RunContext(quiet=True, seed=3)).timeseries
     p = spacecraft_params(cfg, 3)

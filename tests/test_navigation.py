@@ -101,19 +101,19 @@ def test_farrenkopf_is_the_steady_state_of_the_discrete_riccati_equation():
 
 
 def test_the_steady_state_attitude_error_equals_farrenkopf():
-    """100 satellites at rest, a 10″ star tracker at 10 Hz, a tactical gyro, the filter propagating at 50 Hz:
+    """100 satellites at rest, a 10″ star tracker at 10 Hz, a tactical gyro, the filter propagating at 20 Hz:
     after convergence the filter's own variance and the variance of its true error across satellites, axes and
     time equal Farrenkopf's analytic steady state, just after the updates (P⁺) and just before them (P⁻)."""
     sn, sv, su = 10 * ARCSEC, 1e-5, 1e-8
     st = dict(cross_boresight_std=sn, about_boresight_std=sn, period=0.1)
-    t, dth, _, P = simulate(st, dict(angle_random_walk=sv, rate_random_walk=su), n=100, t_end=400.0, dt=0.02,
+    t, dth, _, P = simulate(st, dict(angle_random_walk=sv, rate_random_walk=su), n=100, t_end=300.0, dt=0.05,
                             bias_std=1e-6)
     pre, post = farrenkopf(sn, sv, su, 0.1)
     steady = t >= 150.0
-    k = np.round(t / 0.02).astype(int)
-    after = steady & (k % 5 == 0)  # the update steps
-    before = steady & (k % 5 == 4)  # the step before an update, propagated 0.08 s: P⁻ less 0.02 s of noise
-    pre_less = pre - sv**2 * 0.02
+    k = np.round(t / 0.05).astype(int)
+    after = steady & (k % 2 == 0)  # the update steps
+    before = steady & (k % 2 == 1)  # the step before an update, propagated 0.05 s: P⁻ less 0.05 s of noise
+    pre_less = pre - sv**2 * 0.05
     diag = np.einsum("tnii->tni", P[:, :, :3, :3])
     assert np.allclose(diag[after], post, rtol=1e-3) and np.allclose(diag[before], pre_less, rtol=1e-3)
     var_after = np.mean(dth[after] ** 2)

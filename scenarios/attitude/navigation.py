@@ -9,7 +9,9 @@ A navigation object has
   columns of :data:`NAV_SIGNALS`) and advances its own ``state``;
 * ``params`` (a tuple of arrays) and ``initial_state(n_sat)`` (a float array).
 
-Every controller gets the same estimate, so comparisons stay fair. Three navigations:
+Every controller gets the same estimate, so comparisons stay fair. Three navigations, all behind one
+kernel, :func:`navigate_kernel`, that picks its mode from the parameters (so the loop is compiled once per
+controller, whichever navigation runs):
 
 * :class:`MEKF`: the multiplicative extended Kalman filter for attitude and gyro bias (Lefferts, Markley
   and Shuster 1982; Markley and Crassidis 2014, §6.2): the error state is δx = (δθ, δβ) with
@@ -105,15 +107,37 @@ def raw_kernel(t, dt, meas, p, state, est, sig):
         _log_sample(j, q_st, st_info, sig)
 
 
+# ----------------------------------------------------------------------------------------- one kernel for all
+IDEAL, RAW, FILTER = 0, 1, 2  # the navigation's mode: params[2][1]
+
+
+def _no_filter(mode: int) -> tuple:
+    """The parameters of a navigation without the filter: the MEKF's tuple, empty, and its mode."""
+    return (np.zeros((0, 9)), np.zeros((0, 3)), np.array([1, mode], dtype=np.int64))
+
+
+@njit(cache=True, error_model="numpy")
+def navigate_kernel(t, dt, meas, p, state, est, sig):
+    """The navigation of every kind, chosen by its parameters' mode (one kernel, so that the loop compiles once
+    per controller whatever the navigation)."""
+    mode = p[2][1]
+    if mode == FILTER:
+        mekf_kernel(t, dt, meas, p, state, est, sig)
+    elif mode == RAW:
+        raw_kernel(t, dt, meas, p, state, est, sig)
+    else:
+        ideal_kernel(t, dt, meas, p, state, est, sig)
+
+
 class IdealNavigation:
     """The true attitude and rate (ideal sensors, the paper's exact states): a study switch, not a sensor."""
 
     name = "ideal"
-    kernel = staticmethod(ideal_kernel)
+    kernel = staticmethod(navigate_kernel)
 
     @property
     def params(self) -> tuple:
-        return (np.zeros(0),)
+        return _no_filter(IDEAL)
 
     def initial_state(self, n_sat: int) -> np.ndarray:
         return np.zeros((n_sat, 0))
@@ -123,11 +147,11 @@ class RawSensors:
     """The measurements as they are: the star tracker held between its samples, the gyro unfiltered."""
 
     name = "raw"
-    kernel = staticmethod(raw_kernel)
+    kernel = staticmethod(navigate_kernel)
 
     @property
     def params(self) -> tuple:
-        return (np.zeros(0),)
+        return _no_filter(RAW)
 
     def initial_state(self, n_sat: int) -> np.ndarray:
         return np.zeros((n_sat, 3))
@@ -318,7 +342,7 @@ class MEKF:
     """
 
     name = "mekf"
-    kernel = staticmethod(mekf_kernel)
+    kernel = staticmethod(navigate_kernel)
 
     def __init__(self, R_B, sigma_v, sigma_u, initial_bias_std: float, latency_steps: int):
         R = np.asarray(R_B, dtype=float)
@@ -330,7 +354,7 @@ class MEKF:
         noise = np.column_stack([np.broadcast_to(sigma_v, n), np.broadcast_to(sigma_u, n),
                                  np.full(n, float(initial_bias_std) ** 2)])
         self._params = (np.ascontiguousarray(R.reshape(n, 9)), np.ascontiguousarray(noise),
-                        np.array([self.L], dtype=np.int64))
+                        np.array([self.L, FILTER], dtype=np.int64))
 
     @property
     def params(self) -> tuple:
