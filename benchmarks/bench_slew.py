@@ -35,7 +35,8 @@ HERE = Path(__file__).resolve().parent
 PPTC = str(Path(sys.executable).with_name("pptc"))
 SLEW_1MS = ["--set", "t_final=100.0", "--set", "control.period=0.001"]
 SLEW_10MS = ["--set", "t_final=100.0", "--set", "control.period=0.01"]
-AS_BASILISK = ["--controller", "mrp-feedback", "--set", 'reference.profile="step"']
+# the same as Basilisk's: its simpleNav gives the exact state, so the ideal navigation
+AS_BASILISK = ["--controller", "mrp-feedback", "--set", 'reference.profile="step"', "--set", 'navigation.kind="ideal"']
 
 
 def best_process(cmd: list[str], repeat: int) -> float:

@@ -57,7 +57,9 @@ BASILISK_SCRIPT = ROOT / "benchmarks" / "basilisk_slew.py"
 DT = 0.001  # s, the common sample grid (control period / output interval)
 SIGMA_TARGET = np.array([0.0, 0.0, math.tan(math.radians(60.0) / 4.0)])  # the 60 deg step about +z
 
-CLOSED_LOOP = ["t_final=100.0", "control.period=0.001", 'controller.kind="mrp-feedback"', 'reference.profile="step"']
+# Basilisk's simpleNav hands the controller the exact state: our ideal navigation
+CLOSED_LOOP = ["t_final=100.0", "control.period=0.001", 'controller.kind="mrp-feedback"', 'reference.profile="step"',
+               'navigation.kind="ideal"']
 NO_LIMIT = 'spacecraft.overrides=["actuator.torque_limit = [1000.0, 1000.0, 1000.0]"]'
 OPEN_LOOP = ["t_final=20.0", "output.dt=0.001", "open_loop.torque_schedule=[[10.0, 5.0, -3.0, 10.0]]"]
 BSK_CLOSED = ["--t-final", "100", "--period", "0.001"]

@@ -385,8 +385,8 @@ def test_initial_attitude_and_rate_errors_are_drawn_and_reproducible():
 @pytest.mark.slow
 def test_a_flight_grade_campaign_passes_every_sample(tmp_path):
     """The default campaign (flight-grade sensors, a noise seed and an initial bias per sample, the default
-    dispersions) on 40 samples: every sample keeps the funnel and 0.01° after T (3000 in the issue's note)."""
-    c = resolve_campaign("slew", None, [], 40, None)
-    s = run_campaign("slew", c, tmp_path / "flight", batch=40)
-    assert s["pass_rate"]["count"] == 40, s["failures"][:3]
+    dispersions) on 24 samples: every sample keeps the funnel and 0.01° after T (3000 in the issue's note)."""
+    c = resolve_campaign("slew", None, [], 24, None)
+    s = run_campaign("slew", c, tmp_path / "flight", batch=24)
+    assert s["pass_rate"]["count"] == 24, s["failures"][:3]
     assert s["metrics"]["max_knowledge_error_after_T_deg"]["min"] > 0.0

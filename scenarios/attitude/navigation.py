@@ -166,6 +166,26 @@ _SLOT = 46
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _triple(F, P):
+    """F P Fᵀ for 6×6 matrices in plain loops (a BLAS call costs more than the arithmetic at this size)."""
+    FP = np.empty((6, 6))
+    for r in range(6):
+        for c in range(6):
+            acc = 0.0
+            for i in range(6):
+                acc += F[r, i] * P[i, c]
+            FP[r, c] = acc
+    out = np.empty((6, 6))
+    for r in range(6):
+        for c in range(6):
+            acc = 0.0
+            for i in range(6):
+                acc += FP[r, i] * F[c, i]
+            out[r, c] = acc
+    return out
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _propagate(x, w_gyro, dt, sv, su):
     """q̂ ← q̂ ⊗ q(ω̂ dt), ω̂ = ω̃ − β̂; P ← Φ P Φᵀ + Q (eq. 6.81 ff. of Markley and Crassidis)."""
     wh = np.empty(3)
@@ -185,14 +205,15 @@ def _propagate(x, w_gyro, dt, sv, su):
     X = np.zeros((3, 3))
     X[0, 1], X[0, 2], X[1, 2] = -phi[2], phi[1], -phi[0]
     X[1, 0], X[2, 0], X[2, 1] = phi[2], -phi[1], phi[0]
-    F = np.eye(6)
-    X2 = X @ X
+    F = np.zeros((6, 6))
     for r in range(3):
         for c in range(3):
-            F[r, c] = (1.0 if r == c else 0.0) - c1 * X[r, c] + c2 * X2[r, c]
+            x2 = X[r, 0] * X[0, c] + X[r, 1] * X[1, c] + X[r, 2] * X[2, c]
+            F[r, c] = (1.0 if r == c else 0.0) - c1 * X[r, c] + c2 * x2
             F[r, 3 + c] = -((1.0 if r == c else 0.0) * dt - 0.5 * dt * X[r, c])
+        F[3 + r, 3 + r] = 1.0
     P = x[_P : _P + 36].reshape((6, 6))
-    Pn = F @ P @ F.T
+    Pn = _triple(F, P)
     q11 = sv * sv * dt + su * su * dt ** 3 / 3.0
     q12 = -0.5 * su * su * dt * dt
     q22 = su * su * dt
