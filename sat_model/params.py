@@ -352,6 +352,18 @@ class StarTracker:
     def noisy(self) -> bool:
         return self.cross_boresight_std > 0.0 or self.about_boresight_std > 0.0
 
+    @property
+    def sqrt_covariance_B(self) -> np.ndarray:
+        """√R = σ_c (I − bbᵀ) + σ_a bbᵀ (3, 3), rad: δφ = √R n for standard normal n."""
+        b = np.outer(self.boresight_B, self.boresight_B)
+        return self.cross_boresight_std * (np.eye(3) - b) + self.about_boresight_std * b
+
+    @property
+    def covariance_B(self) -> np.ndarray:
+        """R = σ_c² (I − bbᵀ) + σ_a² bbᵀ (3, 3), rad²: the noise covariance in B."""
+        b = np.outer(self.boresight_B, self.boresight_B)
+        return self.cross_boresight_std ** 2 * (np.eye(3) - b) + self.about_boresight_std ** 2 * b
+
 
 @dataclass(frozen=True)
 class Gyro:

@@ -38,7 +38,7 @@ from sat_model.attitude_kernels import (
     rotation_vector_to_quat_into,
 )
 
-__all__ = ["NOISE_PER_SAMPLE", "SENSOR_STATE", "SensorSuite", "latency_steps", "sense_into"]
+__all__ = ["NOISE_PER_SAMPLE", "SENSOR_STATE", "SensorSuite", "latency_steps", "period_steps", "sense_into"]
 
 NOISE_PER_SAMPLE = 9  # standard normal deviates per satellite and sample: δφ (3), the gyro's n_v (3), n_u (3)
 # the sensors' state per satellite: β (3), q_BN at the previous sample (4), the star-tracker sample in flight
@@ -140,15 +140,18 @@ def sense_into(k, dt, qpos, qvel, iq_quat, iv_rot, iv_wheel, st_f, st_i, outages
             wheel_out[j, i] = qvel[iv_wheel[j, i]]
 
 
+def period_steps(period: float, dt: float) -> int:
+    """A star tracker's period in whole samples of ``dt``; ValueError when it is not a whole multiple of dt."""
+    x = period / dt
+    if abs(x - round(x)) > 1e-9 * max(1.0, x) or round(x) < 1:
+        raise ValueError(f"sensors.star_tracker.period = {period:g} s must be a whole multiple of the sampling period "
+                         f"{dt:g} s")
+    return round(x)
+
+
 def latency_steps(latency: float, dt: float) -> int:
     """A latency in whole samples of ``dt``, rounded up: a sample waits for the first read after its delivery."""
     return math.ceil(latency / dt - 1e-9)
-
-
-def _sqrt_R(st) -> np.ndarray:
-    b = np.asarray(st.boresight_B, dtype=float)
-    P = np.outer(b, b)
-    return (st.cross_boresight_std * (np.eye(3) - P) + st.about_boresight_std * P).ravel()
 
 
 class SensorSuite:
@@ -171,7 +174,7 @@ class SensorSuite:
         self.streams = [int(k) for k in streams]
         st = [s.star_tracker for s in self.sensors]
         gy = [s.gyro for s in self.sensors]
-        self.st_f = np.ascontiguousarray(np.stack([_sqrt_R(x) for x in st]))
+        self.st_f = np.ascontiguousarray(np.stack([x.sqrt_covariance_B.ravel() for x in st]))
         self.gyro_f = np.array([[g.angle_random_walk, g.rate_random_walk] for g in gy], dtype=float)
         m = max(1, max(len(x.outages) for x in st))
         self.outages = np.zeros((len(st), 2 * m))
@@ -205,11 +208,7 @@ class SensorSuite:
         out = np.zeros((self.n, 2), dtype=np.int64)
         for j, s in enumerate(self.sensors):
             st = s.star_tracker
-            x = st.period / dt
-            if abs(x - round(x)) > 1e-9 * max(1.0, x) or round(x) < 1:
-                raise ValueError(f"sensors.star_tracker.period = {st.period:g} s must be a whole multiple of the "
-                                 f"sampling period {dt:g} s")
-            out[j] = round(x), latency_steps(st.latency, dt)
+            out[j] = period_steps(st.period, dt), latency_steps(st.latency, dt)
         return out
 
     def initial_state(self) -> np.ndarray:

@@ -129,32 +129,32 @@ def navigate_kernel(t, dt, meas, p, state, est, sig):
         ideal_kernel(t, dt, meas, p, state, est, sig)
 
 
-class IdealNavigation:
+class _Unfiltered:
+    """A navigation without the filter: its mode in the shared kernel and the width of its state."""
+
+    name: str
+    mode: int
+    width: int
+    kernel = staticmethod(navigate_kernel)
+
+    @property
+    def params(self) -> tuple:
+        return _no_filter(self.mode)
+
+    def initial_state(self, n_sat: int) -> np.ndarray:
+        return np.zeros((n_sat, self.width))
+
+
+class IdealNavigation(_Unfiltered):
     """The true attitude and rate (ideal sensors, the paper's exact states): a study switch, not a sensor."""
 
-    name = "ideal"
-    kernel = staticmethod(navigate_kernel)
-
-    @property
-    def params(self) -> tuple:
-        return _no_filter(IDEAL)
-
-    def initial_state(self, n_sat: int) -> np.ndarray:
-        return np.zeros((n_sat, 0))
+    name, mode, width = "ideal", IDEAL, 0
 
 
-class RawSensors:
-    """The measurements as they are: the star tracker held between its samples, the gyro unfiltered."""
+class RawSensors(_Unfiltered):
+    """The measurements as they are: the star tracker held between its samples (its MRP is the state)."""
 
-    name = "raw"
-    kernel = staticmethod(navigate_kernel)
-
-    @property
-    def params(self) -> tuple:
-        return _no_filter(RAW)
-
-    def initial_state(self, n_sat: int) -> np.ndarray:
-        return np.zeros((n_sat, 3))
+    name, mode, width = "raw", RAW, 3
 
 
 # ----------------------------------------------------------------------------------------- the MEKF
@@ -163,6 +163,14 @@ class RawSensors:
 # propagated it (3)
 _Q, _B, _P, _RING = 0, 4, 7, 43
 _SLOT = 46
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _set_attitude(x, q):
+    """q̂ ← q normalised (the propagation and the reset keep it a unit quaternion)."""
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    for i in range(4):
+        x[_Q + i] = q[i] / n
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -195,9 +203,7 @@ def _propagate(x, w_gyro, dt, sv, su):
     phi = wh * dt
     rotation_vector_to_quat_into(phi, dq)
     quat_multiply_into(x[_Q : _Q + 4], dq, q)
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    for i in range(4):
-        x[_Q + i] = q[i] / n
+    _set_attitude(x, q)
     # Φ11 = exp(−[φ×]) (Rodrigues), Φ12 = −(I dt − [φ×] dt/2): the error-state transition over dt
     a = math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
     c1 = math.sin(a) / a if a > 1e-8 else 1.0 - a * a / 6.0
@@ -263,9 +269,7 @@ def _update(x, q_meas, R):
     q = np.empty(4)
     rotation_vector_to_quat_into(dx[0:3], dq)
     quat_multiply_into(x[_Q : _Q + 4], dq, q)
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    for i in range(4):
-        x[_Q + i] = q[i] / n
+    _set_attitude(x, q)
     for i in range(3):
         x[_B + i] += dx[3 + i]
 

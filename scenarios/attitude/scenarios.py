@@ -25,7 +25,7 @@ import pptc
 from sat_model.mjcf import PhysicsOptions
 from sat_model.params import SatelliteParams, load_satellite_params
 from sat_model.satellite import SatelliteBatch
-from sat_model.sensors import latency_steps
+from sat_model.sensors import latency_steps, period_steps
 from scenarios.attitude.chains import AttitudeChain
 from scenarios.attitude.control import AttitudeController, DSCAttitude, MRPFeedback, PPTCAttitude
 from scenarios.attitude.guidance import GroundScan, Guidance, SmoothEigenaxisSlew, StepReference
@@ -235,7 +235,7 @@ class NavigationConfig:
             return IdealNavigation()
         if self.kind == "raw":
             return RawSensors()
-        R = np.stack([_star_tracker_R(p) for p in params]) * self.measurement_noise_scale ** 2
+        R = np.stack([p.sensors.star_tracker.covariance_B for p in params]) * self.measurement_noise_scale ** 2
         g = [p.sensors.gyro for p in params]
         latency = max(latency_steps(p.sensors.star_tracker.latency, dt) for p in params)
         return MEKF(R, self.process_noise_scale * np.array([x.angle_random_walk for x in g]),
@@ -247,17 +247,11 @@ class NavigationConfig:
         one, the star tracker's noise for raw, Farrenkopf's steady state (pre-update) of each axis for the MEKF."""
         if self.kind == "ideal":
             return np.zeros(3)
-        sn = np.sqrt(np.diag(_star_tracker_R(p)))
+        sn = np.sqrt(np.diag(p.sensors.star_tracker.covariance_B))
         if self.kind == "raw":
             return sn
         st, g = p.sensors.star_tracker, p.sensors.gyro
         return np.array([math.sqrt(farrenkopf(x, g.angle_random_walk, g.rate_random_walk, st.period)[0]) for x in sn])
-
-
-def _star_tracker_R(p: SatelliteParams) -> np.ndarray:
-    st = p.sensors.star_tracker
-    b = np.asarray(st.boresight_B)
-    return st.cross_boresight_std ** 2 * (np.eye(3) - np.outer(b, b)) + st.about_boresight_std ** 2 * np.outer(b, b)
 
 
 @dataclass(frozen=True)
@@ -438,10 +432,12 @@ def _navigation(cfg: SlewConfig, params: list[SatelliteParams], controller: Atti
     """The navigation of the config, once its sensors fit the control period and the funnel fits the navigation."""
     dt = cfg.control.period
     for p in params:
-        x = p.sensors.star_tracker.period / dt
-        if abs(x - round(x)) > 1e-9 * max(1.0, x) or round(x) < 1:
+        try:
+            period_steps(p.sensors.star_tracker.period, dt)
+        except ValueError:
             raise ConfigError(f"spacecraft: sensors.star_tracker.period = {p.sensors.star_tracker.period:g} s must be "
-                              f"a whole multiple of control.period = {dt:g} s (the loop reads the sensors every step)")
+                              f"a whole multiple of control.period = {dt:g} s (the loop reads the sensors every "
+                              "step)") from None
     nav = cfg.navigation
     if nav.kind == "mekf" and not (params[0].sensors.star_tracker.cross_boresight_std > 0
                                    and params[0].sensors.star_tracker.about_boresight_std > 0):
