@@ -168,7 +168,11 @@ def apply_overrides(cfg, overrides: list[str]):
             if depth < len(parts) - 1:
                 node, tp = node[part], hints[part]
             else:
-                node[part] = parse_value(text)
+                value = parse_value(text)
+                if dataclasses.is_dataclass(hints[part]) and not isinstance(value, dict):
+                    raise ConfigError(f"--set {key}={text.strip()}: {key} is a table; set one of its keys, "
+                                      f"e.g. {key}.{dataclasses.fields(hints[part])[0].name}=…")
+                node[part] = value
     return from_dict(type(cfg), data, "--set")
 
 

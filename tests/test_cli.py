@@ -85,6 +85,8 @@ def test_override_changes_the_result(tmp_path):
         (["run", "no-such-scenario"], "unknown scenario 'no-such-scenario'"),
         (["run", "paper-ex1", "--set", "nope=1"], "unknown key 'nope'"),
         (["run", "paper-ex1", "--set", "solver.nope=1"], "unknown key 'nope' in solver"),
+        (["run", "paper-ex1", "--set", "solver=nan"], "solver is a table; set one of its keys"),
+        (["run", "slew", "--set", "controller=1", "--set", "controller.kind=1"], "controller is a table"),
         (["run", "paper-ex1", "--set", "T=-1.0"], "T must be > 0, got -1.0"),
         (["run", "paper-ex1", "--set", "T=fast"], "T = 'fast' must be a number"),
         (["run", "paper-ex1", "--set", "solver.method=\"Euler\""], "allowed: one of 'RK45'"),

@@ -301,9 +301,9 @@ class SlewConfig:
             raise ValueError(f"control.period must be in [0.001, 0.1] s, got {p}")
         if abs(p / h - round(p / h)) > 1e-9 or round(p / h) < 1:
             raise ValueError(f"control.period must be a whole multiple of physics.timestep={h}, got {p}")
-        if not self.t_final / p <= 1e10:  # beyond, round() overflows long before any run could end
-            raise ValueError(f"t_final = {self.t_final:g} s at control.period = {p:g} s is {self.t_final / p:.3g} "
-                             "control steps; at most 1e10")
+        if not math.isfinite(self.t_final / p):  # round() would overflow; the memory check handles the rest
+            raise ValueError(f"t_final = {self.t_final:g} s at control.period = {p:g} s is more control steps "
+                             "than a float can count")
         r = self.reference
         if not abs(r.angle_deg) <= 360.0:
             raise ValueError(f"reference.angle_deg must be within ±360°, got {r.angle_deg}")
