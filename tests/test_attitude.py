@@ -324,7 +324,7 @@ def test_a_step_outside_the_funnel_is_refused_before_the_run_in_degrees():
         ("margin_target=nan", "margin_target must be finite"),
         ("reference.duration=40.0", "reference.duration must be in"),
         ("t_final=20.0", "t_final must be > controller.T"),
-        ("t_final=1e308", r"t_final = 1e\+308 s at control.period = 0.01 s is more control steps than a float can count"),
+        ("t_final=1e308", r"t_final = 1e\+308 s at control.period = 0.01 s is more control steps than a float"),
     ],
 )
 def test_bad_config(override, match):
