@@ -38,3 +38,26 @@ def text_logs(path, entity="/events") -> list[tuple[float, str]]:
         texts = rb.column(col).flatten().to_pylist()
         out += list(zip(t.tolist(), texts, strict=True))
     return sorted(out)
+
+
+def blueprint_views(blueprint) -> list[tuple[str, str, list[str]]]:
+    """(name, origin, contents) of every view in a blueprint, containers walked depth first."""
+    out, stack = [], [blueprint.root_container]
+    while stack:
+        node = stack.pop()
+        if hasattr(node, "origin"):
+            contents = node.contents if isinstance(node.contents, list) else [node.contents]
+            origin = str(node.origin)
+            out.append((str(node.name), origin, [str(c).replace("$origin", origin) for c in contents]))
+        else:
+            stack.extend(reversed(list(node.contents)))
+    return out
+
+
+def matches(query: str, path: str) -> bool:
+    """Whether one ``+ /a/b/**`` or ``/a/b`` view-contents rule includes ``path`` (no exclusions used here)."""
+    rule = query.removeprefix("+").strip()
+    if rule.endswith("/**"):
+        root = rule[:-3]
+        return path == root or path.startswith(root.rstrip("/") + "/")
+    return path == rule

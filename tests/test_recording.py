@@ -10,7 +10,7 @@ from scenarios.attitude.scenarios import SlewConfig, run_attitude
 from scenarios.config import apply_overrides
 from scenarios.recording.attitude import record_attitude
 from scenarios.registry import RunContext
-from tests.rrd import entity_paths, series, text_logs
+from tests.rrd import blueprint_views, entity_paths, matches, series, text_logs
 
 DEG = 180.0 / np.pi
 
@@ -73,6 +73,65 @@ def test_logged_funnel_error_and_torque_equal_the_run(recorded):
         assert np.array_equal(f[:, 0], s["rho"][:, i] * DEG) and np.array_equal(f[:, 1], -s["rho"][:, i] * DEG)
     _, tau = series(path, "/act/torque/applied")
     assert np.array_equal(tau, s["torque_B"])
+
+
+def test_the_funnel_views_are_e_over_rho_and_log10_of_e_and_rho(recorded):
+    out, path = recorded
+    s = out.timeseries
+    floor = 0.01 * np.min(s["rho"]) * DEG
+    for i, a in enumerate("xyz"):
+        _, n = series(path, f"/att/norm/{a}/e")
+        _, n_nav = series(path, f"/att/norm/{a}/e_nav")
+        _, b = series(path, f"/att/norm/{a}/bounds")
+        assert np.allclose(n[:, 0], s["e"][:, i] / s["rho"][:, i], rtol=1e-12, atol=0)
+        assert np.allclose(n_nav[:, 0], s["e_nav"][:, i] / s["rho"][:, i], rtol=1e-12, atol=0)
+        assert np.all(b == [1.0, -1.0])
+    _, log_e = series(path, "/att/log/e")
+    _, log_rho = series(path, "/att/log/rho")
+    assert np.allclose(10 ** log_e, np.maximum(np.abs(s["e"]) * DEG, floor), rtol=1e-12)
+    assert np.allclose(10 ** log_rho[:, 0], s["rho"][:, 0] * DEG, rtol=1e-12)
+    after = s["t"] > 30.0
+    assert np.all(np.abs(n[after, 0]) < 1.0)  # the run held its funnel: e/rho inside ±1 where e itself is tiny
+
+
+def test_every_view_of_the_layouts_shows_logged_data(recorded, tmp_path):
+    from scenarios.recording.attitude import TABS, attitude_blueprint, spacecraft_extent
+
+    out, path = recorded
+    paths = entity_paths(path)
+    bp = attitude_blueprint(spacecraft_extent(out.extra["params"]), wheels=False, chain=True)
+    views = blueprint_views(bp)
+    assert len(views) == 2 + 4 + 2 * 3 + len(TABS) - 3  # 3D, events; the funnels; the per-axis tabs; no wheels
+    for name, _, contents in views:
+        assert any(matches(q, p) for q in contents for p in paths), (name, contents)
+    with pytest.raises(ValueError, match="active_tab must be one of"):
+        attitude_blueprint(active_tab="wheels [rad/s]")  # no wheel tab without wheels
+
+
+def test_example2_layout_shows_the_papers_figures_and_ranges_after_the_transient(tmp_path):
+    from scenarios.config import apply_overrides
+    from scenarios.paper.ex2 import Example2Config, run_example2
+    from scenarios.recording.paper import EX2_TABS, _y_range, example2_blueprint, example2_series, record_example2
+
+    cfg = apply_overrides(Example2Config(), ["t_final=1.0",
+                                             'controllers=["proposed", "dsc", "ablation-constant-rate"]'])
+    out = run_example2(cfg, RunContext(quiet=True))
+    path = tmp_path / "ex2.rrd"
+    record_example2(out, path, "ex2", spawn=False)
+    paths = entity_paths(path)
+    ts = example2_series(out.timeseries)
+    for tab in EX2_TABS:
+        for name, _, contents in blueprint_views(example2_blueprint(ts, cfg.T, cfg.rho_T, active_tab=tab)):
+            assert any(matches(q, p) for q in contents for p in paths), (tab, name, contents)
+    # the constant-rate ablation starts with |u| ~ 1e4; the y range after T holds the rest of the run only
+    u = ts["ablation-constant-rate"]["u"]
+    late = ts["ablation-constant-rate"]["t"] >= cfg.T
+    lo, hi = _y_range(ts, ["ablation-constant-rate"], "u", cfg.T)
+    assert np.max(np.abs(u)) > 10 * max(abs(lo), abs(hi))
+    span = u[late].max() - u[late].min()
+    assert lo == pytest.approx(u[late].min() - 0.1 * span) and hi == pytest.approx(u[late].max() + 0.1 * span)
+    _, n = series(path, "/norm/proposed")
+    assert np.allclose(n[:, 0], ts["proposed"]["e"] / ts["proposed"]["rho"], rtol=1e-12)
 
 
 def test_logged_quaternion_turns_the_body_x_axis_where_the_simulation_says(recorded):

@@ -90,7 +90,10 @@ class Recording:
             names = [names] if isinstance(names, str) else list(names)
             if colors is None:
                 colors = [PALETTE[i % len(PALETTE)] for i in range(k)]
-            self.static(entity, rr.SeriesLines(names=names, colors=colors, widths=[width] * k))
+            # min-max aggregation: where many samples share a pixel the envelope is drawn, so a chattering
+            # signal shows its true extremes (the viewer's default, the average, hides them)
+            self.static(entity, rr.SeriesLines(names=names, colors=colors, widths=[width] * k,
+                                               aggregation_policy="minmax"))
         if t.size == 0:
             return
         self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t)],

@@ -14,7 +14,7 @@ from sat_model.params import SatelliteParams
 from scenarios.recording import Recording
 from scenarios.registry import RunOutput
 
-__all__ = ["record_attitude"]
+__all__ = ["TABS", "attitude_blueprint", "record_attitude", "spacecraft_extent"]
 
 
 def _box_half_sizes(mass: float, inertia) -> np.ndarray:
@@ -40,48 +40,78 @@ def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
     if t.size == 0:
         return
     app = f"pptc-{out.extra.get('scenario', 'attitude')}"
-    with Recording(path, app, recording_id, blueprint=_blueprint(), spawn=spawn) as rec:
+    blueprint = attitude_blueprint(spacecraft_extent(params), wheels=bool(params.wheels), chain="z" in s)
+    with Recording(path, app, recording_id, blueprint=blueprint, spawn=spawn) as rec:
         _spacecraft(rec, params, s, t)
         lim = _signals(rec, out, params, s, t)
         _events(rec, out, s, t, lim)
 
 
-def _blueprint() -> rrb.Blueprint:
-    """The 3D view and the events; the funnels and the pointing error; the other signals in tabs."""
+TABS = ("torque [N m]", "e [deg]", "pointing [log10 deg]", "knowledge [arcsec]", "gyro bias [deg/h]",
+        "star tracker [arcsec]", "omega [deg/s]", "panels [rad]", "wheels [rad/s]", "estimates", "sigma1, sigma2",
+        "z_i", "omega_1", "u [rad/s^2]")
+
+
+def _tab_views(legend: rrb.PlotLegend) -> dict[str, rrb.TimeSeriesView | rrb.Vertical]:
+    """Every tab's view, by its name in :data:`TABS`."""
+    def one(name, origin):
+        return rrb.TimeSeriesView(origin=origin, name=name, plot_legend=legend)
+
+    def per_axis(name, root, title):
+        return rrb.Vertical(*[rrb.TimeSeriesView(origin=f"{root}/{a}", name=title.format(a=a), plot_legend=legend)
+                              for a in "xyz"], name=name)
+
+    origins = ("/act/torque", None, "/att/pointing", None, "/nav/bias", "/nav/star_tracker", "/att/omega", "/flex",
+               "/act/wheels", "/ctrl/estimates", "/ctrl/gains", "/ctrl/z", "/ctrl/omega", "/ctrl/u")
+    views = {n: one(n, o) for n, o in zip(TABS, origins, strict=True) if o is not None}
+    views[TABS[1]] = per_axis(TABS[1], "/att/err", "e_{a} true and navigated, ±rho [deg]")
+    views[TABS[3]] = per_axis(TABS[3], "/nav/knowledge", "knowledge error {a} and the filter's ±3 sigma [arcsec]")
+    return {n: views[n] for n in TABS}
+
+
+def attitude_blueprint(extent: float = 5.0, wheels: bool = False, chain: bool = True,
+                       active_tab: str | None = None) -> rrb.Blueprint:
+    """The layout: the 3D view and the events; the funnels as e/ρ per axis and as |e| against ρ on a log
+    scale; the other signals in tabs (``active_tab``: one of :data:`TABS`, the first by default; the wheel tab
+    only with ``wheels``, the chain controllers' tabs only with ``chain``).
+
+    ``extent`` is the spacecraft's largest distance from its centre [m]: the camera stands at about 2.0
+    times that, so the spacecraft fills its view.
+    """
     axes = "xyz"
-    err_views = [rrb.TimeSeriesView(origin=f"/att/err/{a}", name=f"e_{a} true and navigated inside ±rho [deg]")
-                 for a in axes]
-    bp = rrb.Blueprint(
+    legend = rrb.PlotLegend(corner="RightBottom", visible=True)
+    # no legends over the funnels: the names say what the colours are
+    norm = [rrb.TimeSeriesView(origin=f"/att/norm/{a}", name=f"e_{a}/rho_{a}: true (blue), navigated (orange), ±1 "
+                               "funnel (grey)", axis_y=rrb.ScalarAxis(range=(-1.2, 1.2)),
+                               plot_legend=rrb.PlotLegend(visible=False)) for a in axes]
+    log = rrb.TimeSeriesView(origin="/att/log", name="log10 |e| per axis and log10 rho [deg]",
+                             plot_legend=rrb.PlotLegend(corner="RightTop", visible=True))
+    dropped = ({TABS[8]} if not wheels else set()) | (set(TABS[9:]) if not chain else set())
+    tabs = {n: v for n, v in _tab_views(legend).items() if n not in dropped}
+    if active_tab is not None and active_tab not in tabs:
+        raise ValueError(f"active_tab must be one of {tuple(tabs)}, got {active_tab!r}")
+    d = 2.0 * extent
+    eye = rrb.EyeControls3D(position=(0.55 * d, -0.7 * d, 0.45 * d), look_target=(0, 0, 0), eye_up=(0, 0, 1))
+    return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial3DView(origin="/world", name="spacecraft (ghost axes: reference)",
-                                  eye_controls=rrb.EyeControls3D(position=(11.0, -13.0, 8.0), look_target=(0, 0, 0),
-                                                                 eye_up=(0, 0, 1))),
-                rrb.TextLogView(origin="/events", name="events"),
-                row_shares=[3, 1],
-            ),
-            rrb.Vertical(*err_views, rrb.TimeSeriesView(origin="/att/pointing", name="log10 pointing error [deg]")),
-            rrb.Tabs(
-                rrb.TimeSeriesView(origin="/act/torque", name="torque tau_B with limits [N m]"),
-                *[rrb.TimeSeriesView(origin=f"/nav/knowledge/{a}", name=f"knowledge error {a}, filter 3 sigma [arcsec]")
-                  for a in axes],
-                rrb.TimeSeriesView(origin="/nav/bias", name="gyro bias estimate with 3 sigma [deg/h]"),
-                rrb.TimeSeriesView(origin="/nav/star_tracker", name="star-tracker sample errors [arcsec]"),
-                rrb.TimeSeriesView(origin="/att/omega", name="omega_BN_B and reference [deg/s]"),
-                rrb.TimeSeriesView(origin="/flex", name="panel angles [rad]"),
-                rrb.TimeSeriesView(origin="/act/wheels", name="wheel speeds [rad/s]"),
-                rrb.TimeSeriesView(origin="/ctrl/estimates", name="estimates theta_hat, gamma_hat, r"),
-                rrb.TimeSeriesView(origin="/ctrl/gains", name="sigma1, sigma2"),
-                rrb.TimeSeriesView(origin="/ctrl/z", name="z_i"),
-                rrb.TimeSeriesView(origin="/ctrl/omega", name="filter errors omega_1"),
-                rrb.TimeSeriesView(origin="/ctrl/u", name="u (commanded x1'' per axis)"),
-            ),
+            rrb.Vertical(rrb.Spatial3DView(origin="/world", name="spacecraft (body axes RGB, reference axes gold)",
+                                           eye_controls=eye),
+                         rrb.TextLogView(origin="/events", name="events"), row_shares=[3, 1]),
+            rrb.Vertical(*norm, log, row_shares=[1, 1, 1, 1.4]),
+            rrb.Tabs(*tabs.values(), active_tab=list(tabs).index(active_tab) if active_tab else 0),
             column_shares=[2, 2, 2],
         ),
-        rrb.TimePanel(timeline="sim_time"),
+        rrb.TimePanel(timeline="sim_time", state="collapsed"),
         collapse_panels=True,
     )
-    return bp
+
+
+def spacecraft_extent(params: SatelliteParams) -> float:
+    """The largest distance of the drawn spacecraft from the body origin [m] (hub corner or panel tip)."""
+    hub = float(np.linalg.norm(_box_half_sizes(params.hub.mass, params.hub.inertia_B)))
+    tips = [float(np.linalg.norm(p.hinge_point_B)) + p.cm_distance + float(np.max(_box_half_sizes(p.mass, p.inertia_S)))
+            for p in params.panels]
+    return max([hub, 4.0, *tips])
 
 
 def _spacecraft(rec: Recording, params: SatelliteParams, s: dict, t: np.ndarray) -> None:
@@ -90,14 +120,15 @@ def _spacecraft(rec: Recording, params: SatelliteParams, s: dict, t: np.ndarray)
     rec.static("/world/sc", rr.TransformAxes3D(2.0))
     rec.static("/world/sc/hub", rr.Boxes3D(half_sizes=[_box_half_sizes(params.hub.mass, params.hub.inertia_B)],
                                            colors=[(190, 190, 200)], fill_mode="solid"))
-    rec.static("/world/sc/boresight", rr.Arrows3D(vectors=[[3.5, 0, 0]], origins=[[0, 0, 0]],
+    rec.static("/world/sc/boresight", rr.Arrows3D(vectors=[[4.0, 0, 0]], origins=[[0, 0, 0]],
                                                   colors=[(255, 60, 0)], radii=0.04, labels=["boresight +x_B"]))
     for w in params.wheels:
         rec.static(f"/world/sc/wheels/{w.name}", rr.Arrows3D(vectors=[np.asarray(w.spin_axis_B) * 0.3],
                                                             origins=[w.position_B], colors=[(80, 80, 255)]))
-    ref_colors = [(255, 120, 120, 110), (120, 255, 120, 110), (120, 120, 255, 110)]
-    rec.static("/world/ref", rr.Arrows3D(vectors=np.eye(3) * 2.6, origins=np.zeros((3, 3)), colors=ref_colors,
-                                         radii=0.03, labels=["x_R", "y_R", "z_R"]))
+    # the reference: one colour (gold) apart from the RGB body axes and longer than them; no labels, which
+    # Rerun draws at the arrows' middles, on top of the boresight's once the axes align (the view's name says)
+    rec.static("/world/ref", rr.Arrows3D(vectors=np.eye(3) * 2.8, origins=np.zeros((3, 3)), colors=[(230, 180, 0)] * 3,
+                                         radii=0.025))
     T_col = rr.TimeColumn("sim_time", duration=t)
     q_xyzw = s["q_BN"][:, [1, 2, 3, 0]]  # scalar-first q_BN → Rerun's xyzw; child (B) → parent (N)
     rec.rec.send_columns("/world/sc", indexes=[T_col], columns=rr.Transform3D.columns(quaternion=q_xyzw))
@@ -129,6 +160,7 @@ def _signals(rec: Recording, out: RunOutput, params: SatelliteParams, s: dict, t
         rec.series(f"/att/err/{a}/e_nav", t, s["e_nav"][:, i] * deg, names=f"e_{a} navigated (the law's)",
                    colors=[(255, 170, 60)], width=1.0)
         rec.funnel(f"/att/err/{a}/funnel", t, s["rho"][:, i] * deg)
+    _funnel_views(rec, s, t)
     _navigation(rec, s, t)
     rec.series("/att/pointing_deg", t, s["pointing_error_deg"], names="pointing error [deg]")
     rec.series("/att/pointing/log10_error", t, np.log10(np.maximum(s["pointing_error_deg"], 1e-9)),
@@ -166,6 +198,26 @@ def _signals(rec: Recording, out: RunOutput, params: SatelliteParams, s: dict, t
                        names=[f"gamma_hat1_{a}" for a in axes])
         rec.series("/ctrl/estimates/r", t, s["r"], names=[f"r_{a}" for a in axes])
     return lim
+
+
+def _funnel_views(rec: Recording, s: dict, t: np.ndarray) -> None:
+    """The funnel readable at every t: e/ρ per axis inside ±1, and log10 |e| against log10 ρ (in degrees;
+    |e| below a hundredth of the smallest ρ is drawn at that floor, so zero crossings do not plunge to −∞)."""
+    deg = 180.0 / np.pi
+    for i, a in enumerate("xyz"):
+        rec.series(f"/att/norm/{a}/e", t, s["e"][:, i] / s["rho"][:, i], names=f"e_{a}/rho_{a} true")
+        rec.series(f"/att/norm/{a}/e_nav", t, s["e_nav"][:, i] / s["rho"][:, i],
+                   names=f"e_{a}/rho_{a} navigated", colors=[(255, 170, 60)], width=1.0)
+        rec.series(f"/att/norm/{a}/bounds", t, np.column_stack([np.ones_like(t), -np.ones_like(t)]),
+                   names=["+1", "-1"], colors=[(150, 150, 150)] * 2, width=1.0)
+    rho = s["rho"] * deg
+    floor = 0.01 * float(np.min(rho))
+    log_e = np.log10(np.maximum(np.abs(s["e"]) * deg, floor))
+    rec.series("/att/log/e", t, log_e, names=[f"log10 |e_{a}|" for a in "xyz"])
+    same = bool(np.all(rho == rho[:, :1]))  # one line when the three funnels are equal
+    rec.series("/att/log/rho", t, np.log10(rho[:, :1] if same else rho),
+               names="log10 rho" if same else [f"log10 rho_{a}" for a in "xyz"],
+               colors=[(120, 120, 120)] * (1 if same else 3), width=2.0)
 
 
 def _navigation(rec: Recording, s: dict, t: np.ndarray) -> None:
