@@ -1,33 +1,87 @@
 """The compiled RK45 of :mod:`pptc.compiled`: scipy's Dormand–Prince 5(4) tableau and step control, in numba.
 
 ``rk45_t`` and ``stages_t`` are templates (see :mod:`pptc._templates`): LOOP, STAGES, WORKSPACE and RATIO
-are bound by :class:`pptc.compiled.CompiledLoop`. This module imports scipy (for the tableau, so that the
-steps are scipy's); it is imported only when a closed loop is compiled.
+are bound by :class:`pptc.compiled.CompiledLoop`. The tableau and the step control are scipy's, written
+out here (tests check them against ``scipy.integrate.RK45``), so this module imports no scipy.
 """
 
 # ruff: noqa: F821
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from numba import njit
-from scipy import integrate
 
 __all__ = ["BREACHED", "FINISHED", "NONFINITE_RHS", "NONFINITE_STATE", "RUNNING", "STEP_TOO_SMALL", "RK45Dense",
-           "rk45_t", "stages_t"]
+           "rk45_t", "stages_t", "start"]
 
 # Return codes of the compiled stepper.
 RUNNING, FINISHED, BREACHED, NONFINITE_RHS, NONFINITE_STATE, STEP_TOO_SMALL = range(6)
 
-# Dormand–Prince 5(4), the tableau of scipy.integrate.RK45 (nodes C, stages A, weights B, error E, dense P).
-_C = np.array(integrate.RK45.C)
-_A = np.array(integrate.RK45.A)
-_B = np.array(integrate.RK45.B)
-_E = np.array(integrate.RK45.E)
-_P = np.array(integrate.RK45.P)
+# Dormand–Prince 5(4) (Dormand & Prince 1980; the dense output of Shampine 1986): nodes C, stages A,
+# weights B, error E, dense P, written out as scipy.integrate.RK45 has them (a test checks that they are
+# equal bit for bit), so that importing this module does not import scipy.integrate (about 0.15 s).
+_C = np.array([0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1])
+_A = np.array([
+    [0, 0, 0, 0, 0],
+    [1 / 5, 0, 0, 0, 0],
+    [3 / 40, 9 / 40, 0, 0, 0],
+    [44 / 45, -56 / 15, 32 / 9, 0, 0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+_B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+_E = np.array([-71 / 57600, 0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+_P = np.array([
+    [1, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0, 0, 0, 0],
+    [0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+    [0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
+_ERROR_ESTIMATOR_ORDER = 4
+_EPS = np.finfo(float).eps
+
+
+def _rms(x: np.ndarray) -> float:
+    """The RMS norm of scipy's solvers (``scipy.integrate._ivp.common.norm``)."""
+    return np.linalg.norm(x) / x.size ** 0.5
+
+
+def start(fun, t0: float, y0: np.ndarray, t_bound: float, rtol: float, atol: float, max_step: float):
+    """What ``scipy.integrate.RK45(fun, t0, y0, t_bound, rtol=, atol=, max_step=)`` computes before its first
+    step, the same float operations (tests compare them): the tolerances (rtol raised to 100 ε with scipy's
+    warning), f0 = fun(t0, y0) and the first step size of Hairer, Nørsett & Wanner (Solving ODEs I, II.4),
+    which costs one more right-hand side. Returns (rtol, f0, h_abs).
+    """
+    if rtol < 100 * _EPS:
+        warnings.warn("At least one element of `rtol` is too small. "
+                      f"Setting `rtol = np.maximum(rtol, {100 * _EPS})`.", stacklevel=3)
+        rtol = max(rtol, 100 * _EPS)
+    f0 = np.asarray(fun(t0, y0), dtype=float)
+    if y0.size == 0:
+        return rtol, f0, np.inf
+    interval = abs(t_bound - t0)
+    if interval == 0.0:
+        return rtol, f0, 0.0
+    direction = np.sign(t_bound - t0)
+    scale = atol + np.abs(y0) * rtol
+    d0, d1 = _rms(y0 / scale), _rms(f0 / scale)
+    h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    f1 = np.asarray(fun(t0 + h0 * direction, y0 + h0 * direction * f0), dtype=float)
+    d2 = _rms((f1 - f0) / scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1 / (_ERROR_ESTIMATOR_ORDER + 1))
+    return rtol, f0, min(100 * h0, h1, interval, max_step)
+
+
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp.rk
-_ERROR_EXPONENT = -1.0 / (integrate.RK45.error_estimator_order + 1)
+_ERROR_EXPONENT = -1.0 / (_ERROR_ESTIMATOR_ORDER + 1)
 
 
 def stages_t(t, h, y, K, y_stage, y_new, kinds, P, gains, scal, ws):

@@ -306,23 +306,21 @@ def _stop_at_breach(loop, dense, t_old, t_new, t_eval, i_next, times, states) ->
 def _compiled_rk45(loop: ClosedLoop, solver: Adaptive, t_eval, y0, times, states, last_good, progress):
     """RK45 stepped in compiled code (:meth:`pptc.compiled.CompiledLoop.rk45_chunk`), in chunks of steps.
 
-    scipy's RK45 picks the first step (its ``select_initial_step``, two right-hand sides); the steps are
-    then taken in machine code with scipy's tableau and step control, and control returns here between
+    The first step is picked as scipy's RK45 picks it (:func:`pptc._rk45.start`, two right-hand sides); the
+    steps are then taken in machine code with scipy's tableau and step control, and control returns here between
     chunks (progress, Ctrl-C) or when a step ends in a breach, a non-finite value or a failure.
     """
-    from scipy import integrate
-
-    from pptc._rk45 import BREACHED, FINISHED, NONFINITE_RHS, NONFINITE_STATE, RUNNING
+    from pptc._rk45 import BREACHED, FINISHED, NONFINITE_RHS, NONFINITE_STATE, RUNNING, start
 
     t_end = float(t_eval[-1])
-    ode = integrate.RK45(loop.rhs, float(t_eval[0]), y0, t_end, rtol=solver.rtol, atol=solver.atol,
-                         max_step=solver.max_step)
-    t, y, f, h_abs = ode.t, np.ascontiguousarray(ode.y), np.ascontiguousarray(ode.f), ode.h_abs
+    t, y = float(t_eval[0]), np.ascontiguousarray(y0, dtype=float)
+    rtol, f, h_abs = start(loop.rhs, t, y, t_end, solver.rtol, solver.atol, solver.max_step)
+    f = np.ascontiguousarray(f)
     Y_out = np.empty((t_eval.size, y0.size))
     i_next = 1
     while True:
         code, t, y, f, h_abs, i_new, n_rhs, t_old, y_old, Q, dy = loop.compiled.rk45_chunk(
-            t, y, f, h_abs, t_end, ode.rtol, ode.atol, ode.max_step, t_eval, i_next, Y_out)  # as scipy validated them
+            t, y, f, h_abs, t_end, rtol, solver.atol, solver.max_step, t_eval, i_next, Y_out)
         loop.n_rhs += n_rhs
         for k in range(i_next, i_new):
             times.append(float(t_eval[k]))

@@ -33,6 +33,36 @@ def _run(engine, t_final=1.0, solver=RK45, plant=None, name="proposed", **kw):
                          solver=solver, engine=engine, **kw)
 
 
+def test_the_written_out_tableau_is_scipys_bit_for_bit():
+    from scipy.integrate import RK45
+
+    from pptc import _rk45
+
+    for mine, scipys in ((_rk45._C, RK45.C), (_rk45._A, RK45.A), (_rk45._B, RK45.B), (_rk45._E, RK45.E),
+                         (_rk45._P, RK45.P)):
+        assert mine.shape == scipys.shape and np.array_equal(mine, scipys)
+    assert _rk45._ERROR_ESTIMATOR_ORDER == RK45.error_estimator_order
+
+
+@pytest.mark.parametrize("case", range(6))
+def test_the_first_step_is_scipys_bit_for_bit(case):
+    """pptc._rk45.start (what the compiled path does before its first step) against scipy's RK45 set-up."""
+    from scipy.integrate import RK45
+
+    from pptc._rk45 import start
+
+    rng = np.random.default_rng(case)
+    n = int(rng.integers(1, 9))
+    M = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-3, 3)
+    y0 = [rng.normal(size=n), np.zeros(n), 1e-9 * rng.normal(size=n)][case % 3]
+    t0, t1 = float(rng.uniform(-1, 1)), float(rng.uniform(1, 30))
+    rtol, atol, max_step = [(1e-6, 1e-9, np.inf), (1e-3, 1e-6, 0.01), (1e-10, 1e-12, 5.0)][case % 3]
+    fun = (lambda t, y: M @ y + np.sin(t)) if case < 3 else (lambda t, y: 0.0 * y)
+    ode = RK45(fun, t0, y0, t1, rtol=rtol, atol=atol, max_step=max_step)
+    r, f0, h = start(fun, t0, np.asarray(y0, dtype=float), t1, rtol, atol, max_step)
+    assert r == ode.rtol and np.array_equal(f0, ode.f) and h == ode.h_abs
+
+
 def test_compiled_rk45_steps_like_scipy_rk45():
     """The compiled stepper has scipy's tableau and step control: same steps, the same samples to rounding."""
     a, b = _run("compiled"), _run("python")
