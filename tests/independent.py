@@ -24,12 +24,19 @@ def mu(t, mu0, muT, T, ups):
     return muT + num / den, (dnum * den - num * dden) / den**2
 
 
+def sigma2(t, sigma_bar, p):
+    """σ₂ of the text below eq:gamma1: σ(t) for t < T, σ̄ ε(t − T) for t ≥ T."""
+    if t < p["T"]:
+        return mu(t, 1.0, sigma_bar, p["T"], p["upsilon_sigma"])[0]
+    return sigma_bar * math.exp(-p["epsilon_rate"] * (t - p["T"]))
+
+
 def example1_law(t, x, theta_hat, sigma_bar, p):
     """u and dϑ̂/dt of the proposed law for Example 1 (n = 1, Φ = [φ, 0, z/4])."""
     rho, drho = mu(t, p["rho_0"], p["rho_T"], p["T"], p["upsilon_rho"])
     sig, _ = mu(t, 1.0, sigma_bar, p["T"], p["upsilon_sigma"])
     eps = math.exp(-p["epsilon_rate"] * t)
-    sig2 = sig if t < p["T"] else sigma_bar * math.exp(-p["epsilon_rate"] * (t - p["T"]))
+    sig2 = sigma2(t, sigma_bar, p)
     gl = p["g_lower"]
     z = x / rho
     lam = 1.0 / (1.0 - z * z)
@@ -44,8 +51,13 @@ def example1_law(t, x, theta_hat, sigma_bar, p):
     return u, dth
 
 
-def simulate_example1(sigma_bar, p, t_final=10.0, rtol=1e-10, atol=1e-12):
-    """Integrate Example 1 with the independent law; returns (x(T), x(t_final), energy, theta(t_final))."""
+def simulate_example1(sigma_bar, p, t_final=10.0, rtol=1e-10, atol=1e-12, theta_hat0=0.0, t_eval=None):
+    """Integrate Example 1 with the independent law.
+
+    Returns x(T), x(t_final), the energy and ϑ̂(t_final) (keys ``x_T``, ``x_10``, ``energy``,
+    ``theta_final``) and, at ``t_eval`` (default: 0, T, t_final), the series ``t``, ``x``, ``theta_hat``,
+    ``energy_t`` and ``u``.
+    """
 
     def rhs(t, y):
         x, th, _ = y
@@ -54,7 +66,12 @@ def simulate_example1(sigma_bar, p, t_final=10.0, rtol=1e-10, atol=1e-12):
         theta = 1.0 + 0.5 * math.sin(t)
         return [g * u + theta * x * math.sin(x), dth, u * u]
 
-    sol = solve_ivp(rhs, (0.0, t_final), [p["x0"], 0.0, 0.0], method="DOP853", rtol=rtol, atol=atol,
-                    t_eval=np.array([0.0, p["T"], t_final]))
+    t_out = np.unique(np.concatenate([[0.0, p["T"], t_final], [] if t_eval is None else t_eval]))
+    sol = solve_ivp(rhs, (0.0, t_final), [p["x0"], theta_hat0, 0.0], method="DOP853", rtol=rtol, atol=atol,
+                    t_eval=t_out)
     assert sol.success, sol.message
-    return {"x_T": sol.y[0, 1], "x_10": sol.y[0, 2], "energy": sol.y[2, 2], "theta_final": sol.y[1, 2]}
+    i_T = int(np.flatnonzero(sol.t == p["T"])[0])
+    u = np.array([example1_law(t, x, th, sigma_bar, p)[0] for t, x, th in zip(sol.t, sol.y[0], sol.y[1],
+                                                                               strict=True)])
+    return {"x_T": sol.y[0, i_T], "x_10": sol.y[0, -1], "energy": sol.y[2, -1], "theta_final": sol.y[1, -1],
+            "t": sol.t, "x": sol.y[0], "theta_hat": sol.y[1], "energy_t": sol.y[2], "u": u}

@@ -1,21 +1,41 @@
-"""The paper's Example 1: its claims, and agreement with an independent implementation (tests/independent.py)."""
+"""The paper's Example 1: its claims, and agreement with an independent implementation (tests/independent.py).
 
+The agreement tests compare whole series (x, u, ϑ̂, σ₂ on the 1 ms grid), not a few numbers: in the
+paper's run ϑ̂ stays below 0.026, so an error in the regressor Φ or in the leakage σ₂ moves x(T) and
+the energy by less than 1e-4, and only ϑ̂ shows it. ``SENSITIVE`` is a second case, chosen so that such
+errors show in x and u as well. ``tests/mutations/run.py`` applies deliberate errors to the law and
+checks that these tests fail for each one.
+"""
+
+import dataclasses
 import itertools
 
 import numpy as np
 import pytest
 
-from scenarios.paper.ex1 import Example1Config, run_example1
+from scenarios.paper.ex1 import PAPER_TABLE1_ENERGY, Example1Config, _ex1_claims, run_example1
 from scenarios.registry import RunContext
-from tests.independent import simulate_example1
+from tests.independent import sigma2, simulate_example1
 
 CFG = Example1Config()
 SIGMA_BARS = CFG.sigma_bars
+# ϑ̂(0) = 5 makes ϑ̂φ a large part of ᾱ (so an error in Φ moves x and u); ι_ϑ = 0.01 makes the leakage
+# 2ι_ϑσ₂ϑ̂ set ϑ̂ over the whole horizon (2ι_ϑσ̄ = 0.4 /s) instead of within milliseconds; ε rate 1
+# makes ε(t − T) and ε(t) differ by e^{−T} = 0.61. Not the paper's numbers: a case for the law's terms.
+SENSITIVE = dataclasses.replace(CFG, sigma_bars=(20.0,), theta_hat0=5.0, iota_theta=0.01, epsilon_rate=1.0,
+                                t_final=5.0)
+PARAMS = ("T", "rho_0", "rho_T", "upsilon_rho", "upsilon_sigma", "epsilon_rate", "g_lower", "varsigma_z",
+          "iota_theta", "x0")
 
 
 @pytest.fixture(scope="module")
 def ex1():
     return run_example1(CFG, RunContext(quiet=True))
+
+
+@pytest.fixture(scope="module")
+def sensitive():
+    return run_example1(SENSITIVE, RunContext(quiet=True))
 
 
 def rows(out):
@@ -70,10 +90,29 @@ def test_measured_values_are_locked(ex1):
         assert m["energy"] == pytest.approx(measured[sb][1], rel=2e-3)
 
 
+def _series_errors(out, cfg: Example1Config, sigma_bar: float) -> dict:
+    """The run's series against the independent implementation on the same grid: max |Δx|/ρ, max |Δu| and
+    max |Δϑ̂| relative to the largest |u|, |ϑ̂|, and max |Δσ₂|/σ₂ against the paper's formula for σ₂."""
+    ts = {k: out.timeseries[f"{sigma_bar:g}/{k}"] for k in ("t", "x", "u", "rho", "theta_hat", "sigma2")}
+    p = {k: getattr(cfg, k) for k in PARAMS}
+    ref = simulate_example1(sigma_bar, p, t_final=cfg.t_final, theta_hat0=cfg.theta_hat0, t_eval=ts["t"])
+    assert np.array_equal(ref["t"], ts["t"])
+    s2 = np.array([sigma2(t, sigma_bar, p) for t in ts["t"]])
+    return {"x": np.max(np.abs(ts["x"] - ref["x"]) / ts["rho"]),
+            "u": np.max(np.abs(ts["u"] - ref["u"])) / np.max(np.abs(ref["u"])),
+            "theta_hat": np.max(np.abs(ts["theta_hat"] - ref["theta_hat"])) / np.max(np.abs(ref["theta_hat"])),
+            "sigma2": np.max(np.abs(ts["sigma2"] - s2) / s2)}
+
+
+# Both sides integrate to rtol ≤ 1e-8 (ours RK45 1e-8, the independent DOP853 1e-10); measured: x 3.6e-8 ρ,
+# u 2.1e-8, ϑ̂ 8.3e-8 (paper case, σ̄ = 100, the worst); sensitive case x 3.5e-7 ρ, u 7.1e-8, ϑ̂ 6.2e-9;
+# σ₂ to 3e-14. The bounds leave a factor of 5-100 over that noise.
+SERIES_TOL = {"x": 2e-6, "u": 2e-6, "theta_hat": 1e-5, "sigma2": 1e-12}
+
+
 @pytest.mark.parametrize("sigma_bar", [20.0, 100.0])
 def test_agrees_with_independent_implementation(ex1, sigma_bar):
-    p = {k: getattr(CFG, k) for k in ("T", "rho_0", "rho_T", "upsilon_rho", "upsilon_sigma", "epsilon_rate",
-                                      "g_lower", "varsigma_z", "iota_theta", "x0")}
+    p = {k: getattr(CFG, k) for k in PARAMS}
     ref = simulate_example1(sigma_bar, p, t_final=CFG.t_final)
     m = ex1.metrics[f"{sigma_bar:g}"]
     assert m["x_T"] == pytest.approx(ref["x_T"], rel=1e-4)
@@ -81,10 +120,49 @@ def test_agrees_with_independent_implementation(ex1, sigma_bar):
     assert m["energy"] == pytest.approx(ref["energy"], rel=1e-5)
 
 
-def test_table_and_comparison_sentence(ex1):
-    assert "Example 1" in ex1.table and "1066" in ex1.table
-    c = ex1.claims
+@pytest.mark.parametrize("sigma_bar", [20.0, 100.0])
+def test_series_agree_with_independent_implementation(ex1, sigma_bar):
+    err = _series_errors(ex1, CFG, sigma_bar)
+    assert all(err[k] < tol for k, tol in SERIES_TOL.items()), err
+
+
+def test_sensitive_case_agrees_with_independent_implementation(sensitive):
+    """ϑ̂ = O(1) throughout (from 5 down to about 1e-2 at 5 s): the regressor's and the leakage's terms
+    matter to x, u and ϑ̂ (see SENSITIVE)."""
+    assert sensitive.status == "completed", sensitive.message
+    th = sensitive.timeseries["20/theta_hat"]
+    assert th[0] == 5.0 and np.min(th) > 0.0
+    err = _series_errors(sensitive, SENSITIVE, 20.0)
+    assert all(err[k] < tol for k, tol in SERIES_TOL.items()), err
+
+
+def test_claims_follow_the_numbers(ex1):
+    """The verdicts of the claims paragraph, from this run's numbers, and the same metrics changed so that
+    each claim fails: the verdict follows."""
+    verdicts = [c.verdict for c in _ex1_claims(ex1.metrics, CFG)]
+    assert verdicts == ["reproduced", "reproduced", "holds by construction", "reproduced", "consistent",
+                        "NOT reproduced"]
+    bad = {k: dict(m) for k, m in ex1.metrics.items()}
+    bad["20"].update(max_ratio=1.2, x_T=1e-4, u_0=bad["20"]["u_0"] + 1e-3, energy=1e5)
+    assert [c.verdict for c in _ex1_claims(bad, CFG)] == ["NOT reproduced"] * 4 + ["consistent", "NOT reproduced"]
+    # energies set to the paper's Table 1 within 5 %: they agree
+    close = {k: dict(m, energy=1.05 * PAPER_TABLE1_ENERGY[float(k)]) for k, m in ex1.metrics.items()}
+    claims = _ex1_claims(close, CFG)
+    assert claims[-1].verdict == "reproduced" and "agree within 10%" in claims[-1].ours
+
+
+def test_table_and_claims_text(ex1):
     assert set(ex1.metrics) == {f"{sb:g}" for sb in SIGMA_BARS}  # one entry per sigma_bar, nothing else
     assert ex1.metrics["20"]["paper_energy"] == 1066.0
-    assert "decreasing in sigma_bar: yes" in c and "energy increasing in sigma_bar: yes" in c
-    assert "do not agree" in c  # the paper's absolute energies are not reproduced, and we say so
+    lines = ex1.table.splitlines()
+    head = next(k for k, line in enumerate(lines) if line.startswith("sigma_bar"))
+    widths = {len(line) for line in lines[head:head + 1 + len(SIGMA_BARS)]}
+    assert len(widths) == 1  # the header and every row end at the same column
+    assert "paper Table 1" in lines[head] and "[s]" in lines[head] and "1066" in lines[head + 1]
+    c = ex1.claims.splitlines()
+    numbered = [line for line in c if line.startswith("(")]
+    assert [line[:4] for line in numbered] == [f"({k}) " for k in range(1, 7)]
+    assert max(len(line) for line in c) <= 100 and ex1.claims in ex1.table
+    # the factors in the text are the run's: Table 1 / ours, the smallest and the largest over σ̄
+    r = [PAPER_TABLE1_ENERGY[sb] / m["energy"] for sb, m in zip(SIGMA_BARS, rows(ex1), strict=True)]
+    assert f"ours are {min(r):.3g}-{max(r):.3g} times smaller" in ex1.claims.replace("\n    ", " ")

@@ -22,7 +22,9 @@ from scenarios.paper.ex2 import (
     METRIC_KEYS,
     Example2Config,
     Example2Plant,
+    _claims_error,
     build_controller,
+    claims_example2,
     run_example2,
 )
 from scenarios.registry import RunContext, get_scenario
@@ -129,7 +131,7 @@ def test_independent_implementation_agrees_over_twenty_seconds_and_w1_does_not_v
     """The whole horizon, chattering included, with the same solver on both sides (RK45, rtol 1e-8,
     atol 1e-10; the independent loop takes about 15 s in Python). Measured: max |Δe|/ρ = 4.7e-6 (the
     rounding of two implementations amplified by the chattering), ∫u² equal to 1.2e-7, max |ω1| on
-    [15, 20] 0.5676 on both. So claim (3) of the paper fails in a second implementation too."""
+    [15, 20] 0.5676 on both. So claim (4) of the paper fails in a second implementation too."""
     t_eval = np.linspace(0.0, 20.0, 20001)
     y_ind, u_ind, w1_ind = _independent_run(20.0, t_eval, method="RK45", rtol=1e-8, atol=1e-10)
     res = pptc.simulate(Example2Plant(), build_controller("proposed", CFG), np.array(CFG.x0), t_eval,
@@ -320,6 +322,17 @@ def test_the_w1_result_is_set_by_the_filter_gain_not_by_a_small_eps():
         assert m["max_e_15_20"] < 2 * paper["max_e_15_20"]
     for m in (paper, eps_one, *filters):  # the funnel and the precision at T hold in all of them
         assert m["max_ratio"] < 1 and abs(m["e_T"]) <= CFG.rho_T
+    # claim (4)'s verdict and numbers follow each run's own windows (ς_ω = 5: 0.058 ... 0.0115, it shrinks)
+    for m, v in ((paper, 1.0), (filters[0], 5.0), (filters[1], 10.0)):
+        claim = claims_example2({"proposed": m}, dataclasses.replace(CFG, varsigma_omega=v))[3]
+        assert claim.paper.startswith("the filter error w1")
+        ww = [m[f"max_w1_{a:g}_{b:g}"] for a, b in ((0.5, 5), (5, 10), (10, 15), (15, 20))]
+        assert (claim.verdict == "NOT reproduced") == (ww[-1] >= ww[0]), (ww, claim.verdict)
+        assert all(f"{w:.3g}" in claim.ours for w in ww)
+        if ww[-1] < ww[0]:
+            assert f"{ww[0] / ww[-1]:.3g} times smaller in the last window" in claim.ours.replace("\n", " ") or \
+                f"{ww[0] / ww[-1]:.3g} times from the first window to the last" in claim.ours
+    assert filters[0]["max_w1_15_20"] < filters[0]["max_w1_0.5_5"]  # the case the user reported
 
 
 @pytest.mark.slow
@@ -327,15 +340,26 @@ def test_the_w1_result_is_set_by_the_filter_gain_not_by_a_small_eps():
                          [(1.0, 0.48943, 0.34934), (3.0, 2.0683, 0.14599), (10.0, 13.894, 0.060249),
                           (30.0, 101.68, 0.022512)])
 def test_the_dsc_comparison_holds_for_every_baseline_gain_in_the_sweep(k, u_0, max_e_15_20):
-    """Claims (4) and (5) with our DSC gains k = (k, k), as measured (the proposed law: 0.144 and 7.5e-5).
+    """Claims (5) and (6) with our DSC gains k = (k, k), as measured (the proposed law: 0.144 and 7.5e-5).
     Lower gains cost less at t = 0 and more error late; none in 1..30 beats the proposed law on either
     (docs/paper_ex2.md; at k = 0.3, outside the sweep, the DSC's |u(0)| is lower, 0.126)."""
     cfg = dataclasses.replace(CFG, controllers=("dsc",), baseline=dataclasses.replace(CFG.baseline, k=(k, k)))
     d = run_example2(cfg, RunContext(quiet=True)).metrics["dsc"]
     assert d["status"] == "completed"
     assert d["u_0"] == pytest.approx(u_0, rel=1e-4) and d["max_e_15_20"] == pytest.approx(max_e_15_20, rel=0.05)
-    assert d["u_0"] > MEASURED_20S["proposed"]["u_0"]  # claim (5) for this gain
-    assert d["max_e_15_20"] > 100 * MEASURED_20S["proposed"]["max_e_15_20"]  # claim (4) for this gain
+    assert d["u_0"] > MEASURED_20S["proposed"]["u_0"]  # claim (6) for this gain
+    assert d["max_e_15_20"] > 100 * MEASURED_20S["proposed"]["max_e_15_20"]  # claim (5) for this gain
+
+
+@pytest.mark.parametrize(("max_ratio", "e_T", "verdicts"),
+                         [(0.4, 3.5e-4, ("reproduced", "holds by construction")),
+                          (1.3, 3.5e-4, ("NOT reproduced", "reproduced")),
+                          (1.3, 0.05, ("NOT reproduced", "NOT reproduced"))])
+def test_the_precision_at_T_is_by_construction_only_when_the_funnel_holds(max_ratio, e_T, verdicts):
+    """Claims (1) and (2): |e(T)| ≤ ρ_T follows from the funnel (ρ(T) = ρ_T); without the funnel it is a
+    finding of its own, and a breach of ρ_T fails it."""
+    p = {"e_T": e_T, "max_ratio": max_ratio}
+    assert tuple(c.verdict for c in _claims_error(p, CFG)[:2]) == verdicts
 
 
 def test_constant_rate_initial_control():

@@ -20,6 +20,7 @@ import numpy as np
 import pptc
 from pptc import Status
 from scenarios.config import ConfigError
+from scenarios.paper.report import Claim, dash, format_table, ratio_range, relation, render_claims, wrap
 from scenarios.registry import RunContext, RunOutput, Scenario
 from scenarios.resources import check_memory
 
@@ -190,7 +191,7 @@ def run_example1(cfg: Example1Config, ctx: RunContext) -> RunOutput:
     message = "; ".join(f"sigma_bar={k}: {m}" for k, _, m in statuses)
     comparison = _ex1_comparison(metrics, cfg)
     return RunOutput(status=status, message=message, metrics=metrics, timeseries=series,
-                     table=_ex1_table(metrics, cfg) + "\n" + comparison, claims=comparison, extra={"T": cfg.T})
+                     table=_ex1_table(metrics, cfg) + "\n\n" + comparison, claims=comparison, extra={"T": cfg.T})
 
 
 def first_failure(statuses: list[tuple]) -> Status:
@@ -199,55 +200,87 @@ def first_failure(statuses: list[tuple]) -> Status:
     return bad[0][1] if bad else Status.COMPLETED
 
 
-def dash(v, fmt: str) -> str:
-    """A table cell: the number formatted, or '-' where the run has none."""
-    return "-" if v is None else format(v, fmt)
-
-
 def _ex1_table(metrics: dict, cfg: Example1Config) -> str:
-    f = dash
-    head = (f"{'sigma_bar':>9} {'x(T)':>11} {'max|x|/rho':>10} {'x(10s)':>11} {'u(0)':>8} {'max|u|':>8}"
-            f" {'int u^2':>9} {'paper':>7} {'theta_hat(10s)':>14}")
-    lines = [f"Example 1 (T = {cfg.T} s, horizon {cfg.t_final:g} s, energy = int_0^{cfg.t_final:g} u^2 dt)", head]
+    h = f"{cfg.t_final:g} s"
+    headers = ["sigma_bar", "x(T)", "max|x|/rho", f"x({h})", "u(0)", "max|u|", "int u^2 dt [s]",
+               "paper Table 1", f"theta_hat({h})"]
+    rows = []
     for sb in cfg.sigma_bars:
         m = metrics.get(f"{sb:g}")
         if m is None:
             continue
-        paper = PAPER_TABLE1_ENERGY.get(sb)
-        lines.append(
-            f"{sb:>9g} {f(m['x_T'], '11.4e')} {m['max_ratio']:>10.4f} {f(m['x_10'], '11.4e')} {m['u_0']:>8.4f}"
-            f" {m['u_max']:>8.3f} {f(m['energy'], '9.2f')} {f(paper, '7.0f')} {m['theta_final']:>14.3e}"
-        )
-    return "\n".join(lines)
+        rows.append([f"{sb:g}", dash(m["x_T"], ".4e"), f"{m['max_ratio']:.4f}", dash(m["x_10"], ".4e"),
+                     f"{m['u_0']:.4f}", f"{m['u_max']:.3f}", dash(m["energy"], ".2f"),
+                     dash(PAPER_TABLE1_ENERGY.get(sb), ".0f"), f"{m['theta_final']:.3e}"])
+    legend = (f"x and u are dimensionless (the paper gives no units), so int u^2 dt is in s; rho: the funnel"
+              f" rho(t) of eq:mu; int u^2 dt over [0, {h}]; paper Table 1: the paper's energy (its definition"
+              f" and horizon unstated); theta_hat: the estimate of eq:theta1; '-': not reached by the run.")
+    return "\n".join([f"Example 1 (T = {cfg.T:g} s, horizon {h})", *format_table(headers, rows), wrap(legend)])
+
+
+def _ex1_claims(metrics: dict, cfg: Example1Config) -> list[Claim]:
+    """The paper's claims for Example 1 against this run, each verdict chosen by the run's numbers."""
+    rows = [(sb, metrics[f"{sb:g}"]) for sb in cfg.sigma_bars if f"{sb:g}" in metrics]
+    sbs = ", ".join(f"{sb:g}" for sb, _ in rows)
+    ratio = max(m["max_ratio"] for _, m in rows)
+    start = abs(cfg.x0) / cfg.rho_0
+    at_start = " (the initial |x(0)|/rho_0)" if ratio <= start * (1 + 1e-9) else ""
+    claims = [Claim("the trajectory x(t) evolves within the prescribed boundary rho(t).",
+                    f"max |x|/rho = {ratio:.4f}{at_start} over sigma_bar = {sbs}.",
+                    "reproduced" if ratio < 1 else "NOT reproduced")]
+    xT = [abs(m["x_T"]) for _, m in rows]
+    dec = all(a > b for a, b in itertools.pairwise(xT))
+    within = ("all <= rho_T = {:g} (by construction, from the funnel)" if max(xT) <= cfg.rho_T else
+              "not all <= rho_T = {:g}").format(cfg.rho_T)
+    claims.append(Claim("a larger sigma_bar gives a smaller error at T.",
+                        f"|x(T)| = {', '.join(f'{v:.3e}' for v in xT)} for sigma_bar = {sbs}, {within};"
+                        f" decreasing in sigma_bar: {_yes(dec)}.", "reproduced" if dec else "NOT reproduced"))
+    u0 = [m["u_0"] for _, m in rows]
+    spread = max(u0) - min(u0)
+    same = spread <= 1e-12 * max(1.0, max(abs(v) for v in u0))
+    claims.append(Claim("the initial control is the same for every sigma_bar (sigma(t) starts at 1).",
+                        (f"u(0) = {u0[0]:.6g} for every sigma_bar" if same else
+                         f"u(0) = {min(u0):.6g} to {max(u0):.6g} (spread {spread:.3g})") + "; sigma(0) = 1, rho(0),"
+                        " theta_hat(0) and x(0) do not depend on sigma_bar.",
+                        "holds by construction" if same else "NOT reproduced"))
+    return claims + _ex1_energy_claims(rows, sbs, cfg)
+
+
+def _ex1_energy_claims(rows: list, sbs: str, cfg: Example1Config) -> list[Claim]:
+    """Energy increasing in σ̄, the estimate's size, and the energies against the paper's Table 1."""
+    en = [m["energy"] for _, m in rows]
+    inc = all(a < b for a, b in itertools.pairwise(en))
+    th = max(m["theta_max"] for _, m in rows)
+    claims = [Claim("a larger sigma_bar requires more energy (Table 1).",
+                    f"int_0^{cfg.t_final:g} u^2 dt = {', '.join(f'{v:.4g}' for v in en)} s for sigma_bar = {sbs};"
+                    f" increasing in sigma_bar: {_yes(inc)}.", "reproduced" if inc else "NOT reproduced"),
+              Claim("the control and the estimate remain bounded.",
+                    f"max |u| = {max(m['u_max'] for _, m in rows):.4g}, max theta_hat = {th:.3g} over"
+                    f" {cfg.t_final:g} s (a finite run shows sizes, not a bound).", "consistent")]
+    paired = [(sb, m["energy"], PAPER_TABLE1_ENERGY[sb]) for sb, m in rows if sb in PAPER_TABLE1_ENERGY]
+    if paired:
+        ratios = [o / p for _, o, p in paired]
+        words = {relation(r) for r in ratios}
+        claims.append(Claim(
+            "Table 1's energies (1066, 1128, 1231, 1422 for sigma_bar = 20, 30, 50, 100).",
+            f"int_0^{cfg.t_final:g} u^2 dt against Table 1: "
+            + ", ".join(f"{o:.1f} vs {p:.0f} (sigma_bar = {sb:g})" for sb, o, p in paired)
+            + f"; {ratio_range(ratios)}. The paper states neither its energy definition nor its horizon; we do"
+            " not fit to it.",
+            "reproduced" if words == {"agrees"} else "partly" if "agrees" in words else "NOT reproduced"))
+    return claims
 
 
 def _ex1_comparison(metrics: dict, cfg: Example1Config) -> str:
-    """A sentence on what agrees with the paper and what does not, computed from this run."""
-    rows = [(sb, metrics[f"{sb:g}"]) for sb in cfg.sigma_bars if f"{sb:g}" in metrics]
-    if any(m["energy"] is None or m["x_T"] is None for _, m in rows):
-        return "Comparison with the paper skipped: not every run completed."
-    xT = [abs(m["x_T"]) for _, m in rows]
-    en = [m["energy"] for _, m in rows]
-    u0 = [m["u_0"] for _, m in rows]
-    inside = all(m["max_ratio"] < 1 for _, m in rows)
-    dec = all(a > b for a, b in itertools.pairwise(xT))
-    inc = all(a < b for a, b in itertools.pairwise(en))
-    same_u0 = max(u0) - min(u0) <= 1e-12 * max(1.0, max(abs(v) for v in u0))
-    paired = [(m["energy"], PAPER_TABLE1_ENERGY[sb]) for sb, m in rows if sb in PAPER_TABLE1_ENERGY]
-    parts = [
-        f"Paper's qualitative claims: |x| < rho throughout: {'yes' if inside else 'NO'}; "
-        f"|x(T)| decreasing in sigma_bar: {'yes' if dec else 'NO'}; u(0) identical for all sigma_bar: "
-        f"{'yes' if same_u0 else 'NO'}; energy increasing in sigma_bar: {'yes' if inc else 'NO'}."
-    ]
-    if paired:
-        ratios = [p / o for o, p in paired]
-        parts.append(
-            f"Magnitudes: our int_0^{cfg.t_final:g} u^2 dt is {min(ratios):.1f}-{max(ratios):.1f} times smaller"
-            f" than the paper's Table 1 ({', '.join(f'{o:.1f} vs {p:.0f}' for o, p in paired)})."
-            " The paper states neither its energy definition nor its horizon; we do not fit to it,"
-            " and the absolute values do not agree."
-        )
-    return " ".join(parts)
+    """The claims paragraph (one claim per line), computed from this run."""
+    rows = [metrics[f"{sb:g}"] for sb in cfg.sigma_bars if f"{sb:g}" in metrics]
+    if any(m["energy"] is None or m["x_T"] is None for m in rows):
+        return "Comparison with the paper skipped: not every sigma_bar run completed."
+    return "Paper's claims for Example 1, against this run:\n" + render_claims(_ex1_claims(metrics, cfg))
+
+
+def _yes(flag: bool) -> str:
+    return "yes" if flag else "NO"
 
 
 EX1 = Scenario(

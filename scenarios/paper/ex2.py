@@ -27,7 +27,6 @@ Controllers (``controllers`` selects them, by name):
 from __future__ import annotations
 
 import functools
-import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -39,7 +38,8 @@ import pptc
 from pptc import Status
 from pptc.baselines import AdaptiveDSC, DSCDesign
 from scenarios.config import ConfigError
-from scenarios.paper.ex1 import SolverConfig, check_output_size, dash, first_failure, output_grid
+from scenarios.paper.ex1 import SolverConfig, check_output_size, first_failure, output_grid
+from scenarios.paper.report import Claim, dash, format_table, relation, render_claims, trend, wrap
 from scenarios.registry import RunContext, RunOutput, Scenario
 
 __all__ = [
@@ -49,6 +49,7 @@ __all__ = [
     "Example2Config",
     "Example2Plant",
     "build_controller",
+    "claims_example2",
     "example2_chain",
     "example2_reference",
     "run_example2",
@@ -432,24 +433,21 @@ def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
 
 
 def comparison_table(metrics: dict, cfg: Example2Config) -> str:
-    """The comparison table, one row per controller that ran."""
-    f = dash
-    head = (f"{'controller':<26} {'e(T)':>11} {'max|e|/rho':>10} {'max|e|,t>=T':>11} {'max|e|,15-20':>12}"
-            f" {'max|w1|,15-20':>13} {'|u(0)|':>8} {'max|u|':>8} {'int u^2':>9} {'status':>9}")
-    lines = [f"Example 2 (T = {cfg.T:g} s, horizon {cfg.t_final:g} s, rho_T = {cfg.rho_T:g}; solver "
-             f"{cfg.solver.method} rtol={cfg.solver.rtol:g})", head]
-    for name in CONTROLLERS:
-        m = metrics.get(name)
-        if m is None:
-            continue
-        lines.append(
-            f"{name:<26} {f(m['e_T'], '11.3e')} {m['max_ratio']:>10.4f} {f(m['max_e_after_T'], '11.3e')}"
-            f" {f(m['max_e_15_20'], '12.3e')} {f(m['max_w1_15_20'], '13.3e')} {m['u_0']:>8.4f} {m['u_max']:>8.3f}"
-            f" {f(m['energy'], '9.2f')} {m['status'][:9]:>9}"
-        )
-    lines.append("max|e|/rho: against each controller's own funnel (dsc has none: the paper's rho(t), for"
-                 " reference only); |u(0)|, max|u|, int u^2 over [0, horizon].")
-    return "\n".join(lines)
+    """The comparison table, one row per controller that ran; columns as wide as their values."""
+    headers = ["controller", "e(T)", "max|e|/rho", "max|e|, t>=T", "max|e|, 15-20 s", "max|w1|, 15-20 s",
+               "|u(0)|", "max|u|", "int u^2 dt [s]", "status"]
+    rows = [[name, dash(m["e_T"], ".3e"), f"{m['max_ratio']:.4f}", dash(m["max_e_after_T"], ".3e"),
+             dash(m["max_e_15_20"], ".3e"), dash(m["max_w1_15_20"], ".3e"), f"{m['u_0']:.4f}", f"{m['u_max']:.3f}",
+             dash(m["energy"], ".2f"), str(m["status"])]
+            for name in CONTROLLERS if (m := metrics.get(name)) is not None]
+    legend = ("e = x1 - y_d, the tracking error; w1 = alpha1^c - alpha1, the filter error (eq:w); states, e, w1"
+              " and u are dimensionless (the paper gives no units), so int u^2 dt is in s; max|e|/rho: against"
+              " each controller's own funnel (dsc has none: the paper's rho(t), for reference only); t>=T and"
+              f" 15-20 s: the windows of the max (s); |u(0)|, max|u|, int u^2 dt over [0, {cfg.t_final:g} s];"
+              " '-': not reached by the run.")
+    title = (f"Example 2 (T = {cfg.T:g} s, horizon {cfg.t_final:g} s, rho_T = {cfg.rho_T:g}; solver"
+             f" {cfg.solver.method} rtol={cfg.solver.rtol:g})")
+    return "\n".join([title, *format_table(headers, rows), wrap(legend)])
 
 
 def _yes(flag: bool) -> str:
@@ -457,107 +455,138 @@ def _yes(flag: bool) -> str:
 
 
 def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
-    """What the paper claims and what this run shows, claim by claim, computed from the metrics."""
+    """What the paper claims and what this run shows, one claim per line, computed from the metrics."""
     p = metrics.get("proposed")
     if p is None:
         return "Paper claims not checked: the proposed controller was not run."
     if p["status"] != Status.COMPLETED:
         return f"Paper claims not checked: the proposed controller did not complete ({p['message']})."
     d = metrics.get("dsc")
-    parts = [*_claims_error(p, cfg), *_claim_filter(p, d, cfg), *_claims_against_dsc(p, d),
-             *_claims_bounded(p, d, cfg)]
+    if d is not None and (d["status"] != Status.COMPLETED or d.get("max_e_15_20") is None):
+        d = None  # the claims against the DSC need its whole run
+    claims = [*_claims_error(p, cfg), *_claim_filter(p, d, cfg), *_claims_against_dsc(p, d),
+              *_claims_bounded(p, d, cfg)]
+    text = "Paper's claims for Example 2, against this run:\n" + render_claims(claims)
     if p["max_e_15_20"] is not None:
-        parts += _ablations(metrics, p)
-    return " ".join(parts)
+        text += "".join("\n" + line for line in _ablations(metrics, p))
+    return text
 
 
-def _claims_error(p: dict, cfg: Example2Config) -> list[str]:
-    """(1) the funnel and |e(T)| ≤ ρ_T, (2) the error window by window after T."""
-    eT = abs(p["e_T"])
-    parts = [f"(1) Paper: e(t) reaches the prescribed region within T and stays in the funnel. Ours: |e(T)| ="
-             f" {eT:.3g} {'<=' if eT <= cfg.rho_T else '>'} rho_T = {cfg.rho_T:g} ({_yes(eT <= cfg.rho_T)}),"
-             f" max |e|/rho = {p['max_ratio']:.3f} ({_yes(p['max_ratio'] < 1)})."]
+def claims_example2(metrics: dict, cfg: Example2Config) -> list[Claim]:
+    """The claims as :class:`Claim` objects (the verdicts the paragraph prints)."""
+    p, d = metrics["proposed"], metrics.get("dsc")
+    if d is not None and (d["status"] != Status.COMPLETED or d.get("max_e_15_20") is None):
+        d = None
+    return [*_claims_error(p, cfg), *_claim_filter(p, d, cfg), *_claims_against_dsc(p, d),
+            *_claims_bounded(p, d, cfg)]
+
+
+def _win_labels(cfg: Example2Config) -> list[str]:
+    return [f"[{a:g},{b:g}]" for a, b in _windows(cfg)]
+
+
+def _claims_error(p: dict, cfg: Example2Config) -> list[Claim]:
+    """(1) the funnel, (2) |e(T)| ≤ ρ_T (by construction once the funnel holds), (3) e window by window."""
+    eT, ratio = abs(p["e_T"]), p["max_ratio"]
+    inside = ratio < 1
+    claims = [Claim("e(t) stays in the funnel, |e| < rho(t).", f"max |e|/rho = {ratio:.3f}.",
+                    "reproduced" if inside else "NOT reproduced")]
+    by_funnel = " It follows from the funnel holding, since rho(T) = rho_T." if inside else ""
+    claims.append(Claim(
+        "e(t) reaches the prescribed region |e| <= rho_T within T.",
+        f"|e(T)| = {eT:.3g} {'<=' if eT <= cfg.rho_T else '>'} rho_T = {cfg.rho_T:g} ({eT / cfg.rho_T:.1%} of"
+        f" rho_T).{by_funnel}",
+        "NOT reproduced" if eT > cfg.rho_T else "holds by construction" if inside else "reproduced"))
     wins = [p.get(f"max_e_{a:g}_{b:g}") for a, b in _windows(cfg)]
     if all(w is not None for w in wins):
-        dec = all(a > b for a, b in itertools.pairwise(wins))
-        parts.append(
-            "(2) Paper: e(t) then converges asymptotically to zero. Ours: max |e| on [T,5], [5,10], [10,15], [15,20] = "
-            + ", ".join(f"{w:.2e}" for w in wins)
-            + f"; decreasing window by window: {_yes(dec)}; the last window is {wins[-1] / cfg.rho_T:.1%} of rho_T."
-            " A 20 s run cannot show a limit; it shows whether the error keeps shrinking."
-        )
-    return parts
+        phrase, verdict = trend(wins, _win_labels(cfg))
+        claims.append(Claim(
+            "e(t) then converges asymptotically to zero.",
+            f"max |e| on {', '.join(_win_labels(cfg))} s = {', '.join(f'{w:.2e}' for w in wins)}: {phrase}; the"
+            f" last window is {wins[-1] / cfg.rho_T:.1%} of rho_T. A {cfg.t_final:g} s run cannot show a limit.",
+            "consistent" if verdict == "reproduced" else verdict))
+    return claims
 
 
-def _claim_filter(p: dict, d: dict | None, cfg: Example2Config) -> list[str]:
-    """(3) the filter error ω₁ within T and after, against the DSC's."""
+def _claim_filter(p: dict, d: dict | None, cfg: Example2Config) -> list[Claim]:
+    """(4) the filter error ω₁ within T and after, against the DSC's; every word from the windows."""
     ww = [p.get(f"max_w1_{a:g}_{b:g}") for a, b in _windows(cfg)]
     if not all(w is not None for w in ww):
         return []
-    dec = all(a > b for a, b in itertools.pairwise(ww))
-    text = ("(3) Paper: the filter error w1 is driven to a small region within T and converges to zero. Ours:"
-            f" max |w1| on [0, T] = {p['max_w1_before_T']:.3g}, |w1(T)| = {abs(p['w1_T']):.3g};"
-            " max |w1| on the same windows = " + ", ".join(f"{w:.2e}" for w in ww)
-            + f"; decreasing: {_yes(dec)}.")
-    if d is not None and d.get("max_w1_15_20") is not None:
-        smaller = ww[-1] < d["max_w1_15_20"]
-        text += (f" Paper: with the DSC baseline it does not vanish. Ours: max |w1| on [15,20] = "
-                 f"{d['max_w1_15_20']:.2e} (dsc) vs {ww[-1]:.2e} (proposed), proposed/dsc = "
-                 f"{ww[-1] / d['max_w1_15_20']:.3g}.")
-    else:
-        smaller = True
-    text += (" Claim reproduced: " + ("yes." if dec and smaller else
-                                      "NO (w1 does not shrink under the proposed law within the horizon"
-                                      + ("" if smaller else ", and it is larger than under the DSC baseline")
-                                      + f"; this run's filter gain varsigma_omega = {cfg.varsigma_omega:g}."
-                                      " docs/paper_ex2.md, Sensitivity: with the paper's parameters the loop"
-                                      " oscillates fast after T and w1 is the size of alpha1's swing; the"
-                                      " filter gain decides whether it oscillates (varsigma_omega >= 5: it"
-                                      " hardly does); a small eps(t) is not necessary for it)."))
-    return [text]
+    phrase, verdict = trend(ww, _win_labels(cfg))
+    ours = (f"max |w1| on [0,T] = {p['max_w1_before_T']:.3g}, |w1(T)| = {abs(p['w1_T']):.3g} (the paper gives no"
+            f" size for 'small'); max |w1| on {', '.join(_win_labels(cfg))} s = {', '.join(f'{w:.3g}' for w in ww)}:"
+            f" {phrase}.")
+    smaller = True
+    if d is not None and d.get("max_w1_15_20"):
+        r = ww[-1] / d["max_w1_15_20"]
+        word = relation(r)
+        smaller = word == "smaller"
+        ours += (f" On [15,20] s: {ww[-1]:.3g} (proposed) vs {d['max_w1_15_20']:.3g} (dsc), proposed/dsc ="
+                 f" {r:.3g}: " + ("about the same as the dsc's" if word == "agrees" else f"{word} than the dsc's")
+                 + ".")
+    ours += (f" docs/paper_ex2.md, Sensitivity, measures how the filter gain varsigma_omega (here"
+             f" {cfg.varsigma_omega:g}) sets w1.")
+    if verdict == "reproduced":
+        verdict = "consistent" if smaller else "partly"
+    elif verdict == "partly" or not smaller:
+        verdict = "partly" if verdict == "partly" else "NOT reproduced"
+    return [Claim("the filter error w1 is driven to a small region within T and converges to zero; under the"
+                  " DSC it does not vanish.", ours, verdict)]
 
 
-def _claims_against_dsc(p: dict, d: dict | None) -> list[str]:
-    """(4) the DSC's persistent error, (5) the initial control effort."""
-    if d is None or d["status"] != Status.COMPLETED or d["max_e_15_20"] is None or not p["max_e_15_20"]:
+def _claims_against_dsc(p: dict, d: dict | None) -> list[Claim]:
+    """(5) the DSC's persistent error, (6) the initial control effort (against our DSC baseline)."""
+    if d is None or not p["max_e_15_20"]:
         return []
-    less = p["u_0"] < d["u_0"]
+    r = d["max_e_15_20"] / p["max_e_15_20"]
+    word = relation(r)
+    r0 = p["u_0"] / d["u_0"]
+    word0 = relation(r0)
+    gains = " (our DSC gains: the paper does not give Zhang's)"
     return [
-        f"(4) Paper: the DSC baseline keeps a persistent tracking error. Ours: max |e| on [15,20] = "
-        f"{d['max_e_15_20']:.2e} (dsc) vs {p['max_e_15_20']:.2e} (proposed), ratio "
-        f"{d['max_e_15_20'] / p['max_e_15_20']:.3g}; dsc |e(T)| = {abs(d['e_T']):.3g}.",
-        f"(5) Paper: the proposed law needs less initial control effort. Ours: |u(0)| = {p['u_0']:.3g} (proposed)"
-        f" vs {d['u_0']:.3g} (dsc): {_yes(less)}; max |u| {p['u_max']:.3g} vs {d['u_max']:.3g}; int u^2 "
-        f"{p['energy']:.4g} vs {d['energy']:.4g}.",
+        Claim("the DSC baseline keeps a persistent tracking error.",
+              f"max |e| on [15,20] s = {d['max_e_15_20']:.2e} (dsc) vs {p['max_e_15_20']:.2e} (proposed),"
+              f" dsc/proposed = {r:.3g}: the dsc's is {'about the same' if word == 'agrees' else word}{gains};"
+              f" dsc |e(T)| = {abs(d['e_T']):.3g}.", "reproduced" if word == "larger" else "NOT reproduced"),
+        Claim("the proposed law needs less initial control effort.",
+              f"|u(0)| = {p['u_0']:.3g} (proposed) vs {d['u_0']:.3g} (dsc), proposed/dsc = {r0:.3g}:"
+              f" {'about the same' if word0 == 'agrees' else word0}{gains}. After t = 0 (not stated by the paper):"
+              f" max |u| {p['u_max']:.3g} vs {d['u_max']:.3g}, int u^2 dt {p['energy']:.4g} vs {d['energy']:.4g} s"
+              f" (proposed/dsc = {p['energy'] / d['energy']:.3g}).",
+              "reproduced" if word0 == "smaller" else "NOT reproduced"),
     ]
 
 
-def _claims_bounded(p: dict, d: dict | None, cfg: Example2Config) -> list[str]:
-    """(6) the estimates, (7) the states, ξ and r stay bounded, (8) σ₁ and σ₂."""
-    parts = [f"(6) Paper: the estimates remain bounded. Ours: max |estimate| = {p['estimates_max']:.3g},"
-             f" final (theta1, theta2, gamma1) = ({', '.join(f'{v:.3g}' for v in p['estimates_final'])})."]
+def _claims_bounded(p: dict, d: dict | None, cfg: Example2Config) -> list[Claim]:
+    """(7) the estimates, (8) the states, ξ and r stay bounded, (9) σ₁ and σ₂ (by construction)."""
+    claims = [Claim("the estimates remain bounded.",
+                    f"max |estimate| = {p['estimates_max']:.3g}, final (theta1, theta2, gamma1) ="
+                    f" ({', '.join(f'{v:.3g}' for v in p['estimates_final'])}) (a finite run shows sizes, not a"
+                    " bound).", "consistent" if math.isfinite(p["estimates_max"]) else "NOT reproduced")]
     ms = p["max_abs_states"]
-    dsc_ran = d is not None and d["status"] == Status.COMPLETED
-    text = (f"(7) Paper: states, xi and r stay bounded{' under both controllers' if dsc_ran else ''}. Ours: max"
-            f" |xi| = {ms['xi']:.3g}, |x1| = {ms['x1']:.3g}, |x2| = {ms['x2']:.3g}, r = {ms['r']:.3g} (proposed)")
-    if dsc_ran:
+    text = f"max |xi| = {ms['xi']:.3g}, |x1| = {ms['x1']:.3g}, |x2| = {ms['x2']:.3g}, r = {ms['r']:.3g} (proposed)"
+    if d is not None:
         md = d["max_abs_states"]
         text += (f"; {md['xi']:.3g}, {md['x1']:.3g}, {md['x2']:.3g}, {md['r']:.3g} (dsc; it tracks y_d too, with"
                  f" max |e| after T {d['max_e_after_T']:.2g})")
-    parts.append(text + ".")
+    claims.append(Claim(f"states, xi and r stay bounded{' under both controllers' if d is not None else ''}.",
+                        text + ".", "consistent" if math.isfinite(max(ms.values())) else "NOT reproduced"))
     if "sigma1_T" in p:
         ok = (p["sigma1_0"] == p["sigma2_0"] == 1.0 and p["sigma1_T"] == p["sigma2_T"] == cfg.sigma_bar
               and p["sigma1_min_after_T"] == cfg.sigma_bar and p["sigma2_final"] < p["sigma2_T"])
-        parts.append(f"(8) Paper: sigma1 and sigma2 start at 1 and reach sigma_bar within T; then sigma1 stays and"
-                     f" sigma2 vanishes. Ours: sigma1(0) = {p['sigma1_0']:g}, sigma2(0) = {p['sigma2_0']:g},"
-                     f" sigma1(T) = {p['sigma1_T']:g}, sigma2(T) = {p['sigma2_T']:g}, min sigma1 after T ="
-                     f" {p['sigma1_min_after_T']:g}, sigma2 at the end = {p['sigma2_final']:.3g}: {_yes(ok)}.")
-    return parts
+        claims.append(Claim(
+            "sigma1 and sigma2 start at 1 and reach sigma_bar within T; then sigma1 stays and sigma2 vanishes.",
+            f"sigma1(0) = {p['sigma1_0']:g}, sigma2(0) = {p['sigma2_0']:g}, sigma1(T) = {p['sigma1_T']:g},"
+            f" sigma2(T) = {p['sigma2_T']:g}, min sigma1 after T = {p['sigma1_min_after_T']:g}, sigma2 at the end"
+            f" = {p['sigma2_final']:.3g} (the design's functions of time, checked on the run's own series).",
+            "holds by construction" if ok else "NOT reproduced"))
+    return claims
 
 
 def _ablations(metrics: dict, p: dict) -> list[str]:
-    """Each ablation against the proposed law."""
-    abl = []
+    """Each ablation against the proposed law, one wrapped line each."""
+    lines = []
     for name, what in (("ablation-constant-leakage", "constant leakage (sigma2 = sigma1)"),
                        ("ablation-exp-funnel", "exponential funnel"),
                        ("ablation-constant-rate", "constant rate (sigma1 = sigma_bar)")):
@@ -565,16 +594,17 @@ def _ablations(metrics: dict, p: dict) -> list[str]:
         if a is None:
             continue
         if a["status"] != Status.COMPLETED:
-            abl.append(f"{what}: did not complete ({a['status']})")
+            lines.append(wrap(f"{what}: did not complete ({a['status']}).", "- "))
             continue
-        abl.append(f"{what}: |e(T)| {abs(a['e_T']):.3g}, max |e| on [15,20] {a['max_e_15_20']:.2e}"
-                   f" ({a['max_e_15_20'] / p['max_e_15_20']:.3g}x proposed), |u(0)| {a['u_0']:.3g}"
-                   f" ({a['u_0'] / p['u_0']:.3g}x), max |u| {a['u_max']:.3g}, int u^2 {a['energy']:.4g}")
-    if not abl:
+        lines.append(wrap(f"{what}: |e(T)| {abs(a['e_T']):.3g}, max |e| on [15,20] s {a['max_e_15_20']:.2e}"
+                          f" ({a['max_e_15_20'] / p['max_e_15_20']:.3g} x proposed), |u(0)| {a['u_0']:.3g}"
+                          f" ({a['u_0'] / p['u_0']:.3g} x), max |u| {a['u_max']:.3g}, int u^2 dt {a['energy']:.4g} s"
+                          f" ({a['energy'] / p['energy']:.3g} x).", "- "))
+    if not lines:
         return []
-    return ["Ablations, against the proposed law (|e(T)| " f"{abs(p['e_T']):.3g}, max |e| on [15,20] "
-            f"{p['max_e_15_20']:.2e}, |u(0)| {p['u_0']:.3g}, max |u| {p['u_max']:.3g}, int u^2 "
-            f"{p['energy']:.4g}): " + "; ".join(abl) + "."]
+    return [wrap(f"Ablations, against the proposed law (|e(T)| {abs(p['e_T']):.3g}, max |e| on [15,20] s"
+                 f" {p['max_e_15_20']:.2e}, |u(0)| {p['u_0']:.3g}, max |u| {p['u_max']:.3g}, int u^2 dt"
+                 f" {p['energy']:.4g} s):"), *lines]
 
 
 EX2 = Scenario(
