@@ -7,11 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from pptc import Status
-from sat_model.attitude import mrp_b_matrix, mrp_dot, mrp_to_dcm
+from sat_model.attitude import mrp_dot, mrp_to_dcm
 from sat_model.params import SatelliteParams
-from scenarios.attitude.chains import chain_states
+from scenarios.attitude.chains import chain_states, torque_map_into
 from scenarios.attitude.control import PPTCAttitude, step
 from scenarios.attitude.guidance import GroundScan, SmoothEigenaxisSlew, septic_profile
 from scenarios.attitude.navigation import Estimate
@@ -60,8 +61,11 @@ def test_locked_inertia_of_the_default_spacecraft():
 
 
 def test_torque_map_inverts_the_rigid_body():
-    """With J0 = J, the pptc controller's torque gives ẍ₁ = u exactly (x₁ = 4σ_BR), checked by propagating the
-    rigid body to second order over ±h."""
+    """With J0 = J, the pptc controller's torque gives ẍ₁ = u (x₁ = 4σ_BR). The truth knows nothing of Ḃ
+    (the map's B⁻¹(u − Ḃω)): the rigid body is integrated with that torque held, in quaternions (DOP853,
+    rtol 1e-13), and ẍ₁ is the 5-point central difference of x₁ = 4σ_BR over ±2h. States with large
+    attitude and rates, so that every term of Ḃω is ≳ 1e-3 of u (tests/mutations/run.py: an error in Ḃ
+    fails this test, even one made in the kernel and in tests/attitude_numpy.py alike)."""
     import pptc
 
     rng = np.random.default_rng(3)
@@ -71,7 +75,7 @@ def test_torque_map_inverts_the_rigid_body():
     ctrl = PPTCAttitude(cfg.pptc_design(), cfg.chain(), J[None])
     for _ in range(5):
         t = rng.uniform(0, 20)
-        sigma_BN, omega_BN_B = rng.normal(0, 0.1, 3), rng.normal(0, 0.02, 3)
+        sigma_BN, omega_BN_B = rng.normal(0, 0.2, 3), rng.normal(0, 0.3, 3)
         est = Estimate(sigma_BN[None], omega_BN_B[None], np.zeros((1, 0)))
         x = chain_states(est, ref(t))
         # a state whose law gives some u: evaluate the law, then check the torque realises that u
@@ -80,29 +84,56 @@ def test_torque_map_inverts_the_rigid_body():
         tau, sig, _ = step(ctrl, t, 0.01, est, ref(t), state)
         u = sig["u"][0]
         assert np.allclose(u, pptc.PPTCController.evaluate(ctrl.law, t, state, x).u)
-        domega = np.linalg.solve(J, tau[0] - np.cross(omega_BN_B, J @ omega_BN_B))
-        h = 1e-3
-        args = (sigma_BN, omega_BN_B, domega, ref, t)
-        acc = (_x1_after(h, *args) - 2 * _x1_after(0.0, *args) + _x1_after(-h, *args)) / h**2
-        assert np.allclose(acc, u, rtol=1e-4, atol=2e-6)
-    assert np.allclose(mrp_b_matrix(np.zeros(3)), np.eye(3)) and np.allclose(mrp_to_dcm(np.zeros(3)), np.eye(3))
+        acc = _x1_ddot(sigma_BN, omega_BN_B, tau[0], np.zeros(3), J, ref, t)
+        assert np.allclose(acc, u, rtol=1e-7, atol=1e-9 * np.max(np.abs(u))), (acc, u)
 
 
-def _x1_after(dt, sigma_BN, omega_BN_B, domega, ref, t):
-    """x₁ = 4σ_BR after dt, the body propagated to second order with constant ω̇."""
-    w = omega_BN_B + domega * dt
-    s = sigma_BN + mrp_dot(sigma_BN, omega_BN_B) * dt + 0.5 * dt**2 * _sigma_ddot(sigma_BN, omega_BN_B, domega)
-    r = ref(t + dt)
-    s_br, _, _, _ = ref_np.attitude_error(s, w, r.sigma_RN, r.omega_RN_R, r.domega_RN_R)
-    return 4.0 * s_br
+def test_torque_map_kernel_inverts_the_rigid_body_with_wheel_momentum():
+    """torque_map_into alone, random commanded ẍ₁ and wheel momentum h_w, against the same Ḃ-free truth."""
+    rng = np.random.default_rng(7)
+    J = np.array([[1900.0, 20.0, -10.0], [20.0, 830.0, 5.0], [-10.0, 5.0, 1600.0]])
+    ref = SmoothEigenaxisSlew(axis=(0.0, 0.6, 0.8), angle=1.2, duration=20.0)
+    for _ in range(5):
+        t = rng.uniform(1, 19)
+        sigma_BN, omega_BN_B = rng.normal(0, 0.3, 3), rng.normal(0, 0.3, 3)
+        u, h_w = rng.normal(0, 0.05, 3), rng.normal(0, 50.0, 3)
+        r = ref(t)
+        err = np.array(ref_np.attitude_error(sigma_BN, omega_BN_B, r.sigma_RN, r.omega_RN_R, r.domega_RN_R))
+        tau = np.empty(3)
+        torque_map_into(u, err, omega_BN_B, J, h_w, tau, np.empty((9, 3)))
+        acc = _x1_ddot(sigma_BN, omega_BN_B, tau, h_w, J, ref, t)
+        assert np.allclose(acc, u, rtol=1e-7, atol=1e-9), (acc, u)
 
 
-def _sigma_ddot(s, w, dw):
-    B = mrp_b_matrix(s)
-    ds = 0.25 * B @ w
-    dB = -2 * (s @ ds) * np.eye(3) + 2 * np.array([[0, -ds[2], ds[1]], [ds[2], 0, -ds[0]], [-ds[1], ds[0], 0]]) \
-        + 2 * (np.outer(ds, s) + np.outer(s, ds))
-    return 0.25 * (dB @ w + B @ dw)
+def _x1_ddot(sigma_BN, omega_BN_B, tau, h_w, J, ref, t, h=1e-2):
+    """ẍ₁ at t of x₁ = 4σ_BR, the body driven by the constant torque τ (with wheel momentum h_w held), by the
+    5-point central difference (error O(h⁴)) of an accurate integration. Quaternions throughout: no MRP
+    kinematics, no Ḃ."""
+    def rhs(_, y):
+        q, w = y[:4], y[4:]
+        dq = 0.5 * np.array([-q[1:] @ w, *(q[0] * w + np.cross(q[1:], w))])  # β̇ = ½ B(β) ω (Schaub & Junkins)
+        return np.concatenate([dq, np.linalg.solve(J, tau - np.cross(w, J @ w + h_w))])
+
+    s2 = sigma_BN @ sigma_BN
+    y0 = np.concatenate([[(1 - s2) / (1 + s2)], 2 * sigma_BN / (1 + s2), omega_BN_B])  # σ → β
+    x1 = {}
+    for k in (-2, -1, 1, 2):
+        sol = solve_ivp(rhs, (t, t + k * h), y0, method="DOP853", rtol=1e-13, atol=1e-15)
+        assert sol.success
+        x1[k] = _x1_from_quaternion(sol.y[:4, -1], ref(t + k * h).sigma_RN)
+    x1[0] = _x1_from_quaternion(y0[:4], ref(t).sigma_RN)
+    return (-x1[2] + 16 * x1[1] - 30 * x1[0] + 16 * x1[-1] - x1[-2]) / (12 * h * h)
+
+
+def _x1_from_quaternion(q_BN, sigma_RN):
+    """4σ_BR (short set) from the body quaternion and the reference MRP, through the DCMs [BR] = [BN][RN]ᵀ."""
+    q0, qv = q_BN[0] / np.linalg.norm(q_BN), q_BN[1:] / np.linalg.norm(q_BN)
+    qx = np.array([[0, -qv[2], qv[1]], [qv[2], 0, -qv[0]], [-qv[1], qv[0], 0]])
+    C_BN = (q0 * q0 - qv @ qv) * np.eye(3) + 2 * np.outer(qv, qv) - 2 * q0 * qx
+    C_BR = C_BN @ mrp_to_dcm(sigma_RN).T
+    b0 = 0.5 * np.sqrt(1.0 + np.trace(C_BR))  # Sheppard's first case (|angle| < 180°: b0 > 0)
+    bv = np.array([C_BR[1, 2] - C_BR[2, 1], C_BR[2, 0] - C_BR[0, 2], C_BR[0, 1] - C_BR[1, 0]]) / (4 * b0)
+    return 4.0 * bv / (1.0 + b0)
 
 
 # ----------------------------------------------------------------------------------------- against today's results
@@ -324,7 +355,8 @@ def test_a_step_outside_the_funnel_is_refused_before_the_run_in_degrees():
         ("margin_target=nan", "margin_target must be finite"),
         ("reference.duration=40.0", "reference.duration must be in"),
         ("t_final=20.0", "t_final must be > controller.T"),
-        ("t_final=1e308", r"t_final = 1e\+308 s at control.period = 0.01 s is more control steps than a float can count"),
+        ("t_final=1e308",
+         r"t_final = 1e\+308 s at control.period = 0.01 s is more control steps than a float can count"),
     ],
 )
 def test_bad_config(override, match):
