@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shlex
 import shutil
@@ -27,6 +28,8 @@ from scenarios.signals import INTERRUPTS
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 CONFIG_DIR = Path(__file__).parent / "configs"
 DEFAULT_BATCH = 50  # the campaign's default --batch (scenarios.campaign.batch.DEFAULT_BATCH; a test checks they agree)
+# the built-in campaign's samples and required_pass_rate, for its help text (a test checks them against the config)
+DEFAULT_SAMPLES, DEFAULT_REQUIRED = 1000, 0.999
 
 
 def _display() -> bool:
@@ -155,7 +158,7 @@ def cmd_compare(args) -> int:
     with run_folder(out, "compare", force=args.force, command=args.command_line) as folder:
         rows, statuses = _run_controllers(args, scenario, {k: c for k, c in cfgs.items() if k not in refused}, folder)
         statuses |= dict.fromkeys(refused, Status.BAD_INPUT)
-        table = _comparison_table(rows, refused)
+        table = _comparison_table(scenario, rows, refused, statuses, next(iter(cfgs.values())))
         comparison = {"kind": "compare", "scenario": scenario.name, "seed": args.seed, "status": statuses,
                       "refused": refused, "metrics": rows, "table": table}
         with INTERRUPTS.held(reraise=False):
@@ -184,14 +187,31 @@ def _run_controllers(args, scenario: Scenario, cfgs: dict, folder: Path) -> tupl
     return rows, statuses
 
 
-def _comparison_table(rows: dict, refused: dict) -> str:
+def _comparison_table(scenario: Scenario, rows: dict, refused: dict, statuses: dict, cfg) -> str:
+    """The compare table: the attitude table with a status column (a refused controller or one that did not start
+    has its row of ``-`` and a line saying why), or for a paper example its own comparison table."""
+    if scenario.name == "paper-ex2":
+        from scenarios.paper.ex2 import comparison_table
+
+        merged = {k: m[k] for k, m in rows.items() if isinstance(m, dict) and isinstance(m.get(k), dict)}
+        notes = [f"{k}: refused: {m}" for k, m in refused.items()]
+        return "\n".join([comparison_table(merged, cfg), *notes])
+    return attitude_comparison(rows, refused, statuses)
+
+
+def attitude_comparison(rows: dict, refused: dict, statuses: dict) -> str:
+    """The attitude compare table (also rebuilt by ``pptc show`` from comparison.json)."""
     from scenarios.attitude.metrics import attitude_table
 
-    done = {k: m for k, m in rows.items() if "pointing_error_at_T_deg" in m}
-    lines = [attitude_table(done)] if done else []
-    lines += [f"{k:<14} (no metrics: the run did not start)" for k in rows if k not in done]
-    lines += [f"{k:<14} refused: {m}" for k, m in refused.items()]
-    return "\n".join(lines)
+    def has_metrics(m) -> bool:
+        return isinstance(m, dict) and "pointing_error_at_T_deg" in m
+
+    table = {k: m if has_metrics(m) else {} for k, m in rows.items()} | {k: {} for k in refused}
+    shown = {k: "refused" if k in refused else statuses.get(k) for k in table}
+    notes = [f"{k}: no metrics (the run stopped before its first sample)" for k, m in rows.items()
+             if not has_metrics(m)]
+    notes += [f"{k}: refused: {m}" for k, m in refused.items()]
+    return attitude_table(table, notes=notes, statuses=shown)
 
 
 def cmd_paper(args) -> int:
@@ -215,30 +235,25 @@ def cmd_paper(args) -> int:
 
 
 def cmd_show(args) -> int:
+    """Print a folder's tables, rebuilt from its summary (run, compare, campaign, a campaign's sample)."""
     path = Path(args.dir)
     kind, why = folder_kind(path)
     if kind in ("absent", "empty"):
         what = "it does not exist" if kind == "absent" else "it is empty"
         raise FolderError(f"no pptc folder at {args.dir} ({what})")
     if kind == "foreign":
-        raise FolderError(f"{args.dir} is not a pptc folder ({why})")
-    if kind == "compare":
-        c = _mapping(path / "comparison.json")
-        print(f"comparison of {c.get('scenario')!s} (seed {c.get('seed')!s}): {_statuses(c.get('status'))}")
-        print(c.get("table") or json.dumps(c.get("metrics"), indent=1))
-        return EXIT_OK
-    s = _mapping(path / "summary.json")
-    if kind == "montecarlo":
-        from scenarios.campaign import summary_table
-
-        try:
-            print(summary_table(s))
-        except (KeyError, TypeError, ValueError, AttributeError) as exc:
-            raise FolderError(f"cannot read {path / 'summary.json'}: not a complete campaign summary ({exc!r})") \
-                from None
-        print(f"status: {s.get('status')!s} ({s.get('message')!s})")
-        return EXIT_OK
-    _show_run(s, path)
+        raise FolderError(f"{args.dir} is not a pptc folder ({why}); `pptc show` reads run, compare and campaign "
+                          "folders")
+    file = path / ("comparison.json" if kind == "compare" else "summary.json")
+    summary = _mapping(file)
+    show = {"run": _show_run, "compare": _show_compare, "montecarlo": _show_campaign,
+            "montecarlo-sample": _show_sample}[kind]
+    try:
+        text = show(summary, path)  # whole before anything is printed
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        raise FolderError(f"cannot read {file}: not a complete pptc {kind} summary ({type(exc).__name__}: {exc})") \
+            from None
+    print(text)
     return EXIT_OK
 
 
@@ -250,24 +265,69 @@ def _mapping(path: Path) -> dict:
 
 
 def _statuses(v) -> str:
-    return ", ".join(f"{k}: {x}" for k, x in v.items()) if isinstance(v, dict) else str(v)
+    return ", ".join(f"{k} {x}" for k, x in v.items()) if isinstance(v, dict) else str(v)
 
 
 def _number(v, fmt: str) -> str:
     return format(v, fmt) if isinstance(v, int | float) and not isinstance(v, bool) else str(v)
 
 
-def _show_run(s: dict, path: Path) -> None:
-    print(f"scenario: {s.get('scenario')!s}   controller: {s.get('controller')!s}   seed: {s.get('seed')!s}")
-    print(f"status: {s.get('status')!s} ({s.get('message')!s})")
-    if s.get("wall_time_s") is not None:
-        print(f"sim time: {_number(s.get('sim_time_s'), 'g')} s   wall time: {_number(s['wall_time_s'], '.2f')} s")
-    if isinstance(s.get("table"), str) and s["table"]:
-        print(s["table"])
+def _fields(s: dict, keys: tuple[str, ...]) -> str:
+    """``key: value`` for the keys the summary has (a field it does not have is left out, never ``None``)."""
+    return "   ".join(f"{k}: {s[k]}" for k in keys if s.get(k) is not None)
+
+
+def _show_run(s: dict, path: Path) -> str:
+    lines = [_fields(s, ("scenario", "controller", "seed")), f"status: {s['status']} ({s.get('message', '')})"]
+    times = [f"{what}: {_number(s[k], fmt)} s" for what, k, fmt in (("sim time", "sim_time_s", "g"),
+                                                                    ("wall time", "wall_time_s", ".2f"))
+             if s.get(k) is not None]
+    if times:
+        lines.append("   ".join(times))
+    m = s.get("metrics")
+    if isinstance(m, dict) and "pointing_error_at_T_deg" in m:  # an attitude run: its table rebuilt
+        from scenarios.attitude.metrics import attitude_table
+
+        lines.append(attitude_table({str(s.get("controller") or s["scenario"]): m}))
+    elif isinstance(s.get("table"), str) and s["table"]:
+        lines.append(s["table"])  # the table the run printed (the paper examples, the open loop)
     else:
-        print(json.dumps(s.get("metrics", {}), indent=2))
+        lines.append("no metrics: the run stopped before it had any")
+    lines.append(f"run folder: {path.resolve()}")
     if isinstance(s.get("recording"), str):
-        print(f"recording: {path / s['recording']}")
+        lines.append(f"recording: {path.resolve() / s['recording']}")
+    return "\n".join(lines)
+
+
+def _show_compare(c: dict, path: Path) -> str:
+    lines = [f"comparison of {c['scenario']} (seed {c.get('seed')}): {_statuses(c['status'])}"]
+    metrics, refused = c.get("metrics") or {}, c.get("refused") or {}
+    attitude = any(isinstance(m, dict) and "pointing_error_at_T_deg" in m for m in metrics.values())
+    if attitude or not isinstance(c.get("table"), str):
+        lines.append(attitude_comparison(metrics, refused, c["status"]))
+    else:
+        lines.append(c["table"])  # a paper example's own table, as the compare printed it
+    lines.append(f"run folders: {', '.join(str(path.resolve() / k) for k in metrics)}")
+    return "\n".join(lines)
+
+
+def _show_campaign(s: dict, path: Path) -> str:
+    from scenarios.campaign import summary_table
+
+    return "\n".join([f"campaign over {s['scenario']} (seed {s.get('seed')})", summary_table(s),
+                      f"status: {s['status']} ({s.get('message', '')})", f"campaign folder: {path.resolve()}"])
+
+
+def _show_sample(s: dict, path: Path) -> str:
+    from scenarios.campaign.statistics import sample_table
+
+    lines = [f"campaign over {s['scenario']}, one sample rerun alone", sample_table(s)]
+    if "matches_table" in s:
+        lines.append(f"stored row {'matches' if s['matches_table'] else 'DIFFERS'} (max relative difference "
+                     f"{_number(s.get('max_relative_difference'), '.3g')})")
+    if isinstance(s.get("recording"), str):
+        lines.append(f"recording: {path.resolve() / s['recording']}")
+    return "\n".join(lines)
 
 
 def cmd_view(args) -> int:
@@ -281,6 +341,12 @@ def cmd_view(args) -> int:
 
 
 # ----------------------------------------------------------------------------------------- campaigns
+def _zero_failure_samples(required: float) -> int:
+    """Samples without a failure whose 95 % lower bound, 0.05^(1/n), reaches ``required`` (the help text's figure;
+    scenarios.campaign.statistics.samples_needed is the exact search, a test checks they agree)."""
+    return math.ceil(math.log(0.05) / math.log(required))
+
+
 def add_montecarlo_parser(sub) -> None:
     """The ``montecarlo`` subcommand (the campaign code is imported only when it runs)."""
     sp = sub.add_parser(
@@ -288,10 +354,16 @@ def add_montecarlo_parser(sub) -> None:
         description="Run N closed loops of an attitude scenario with the true spacecraft dispersed (inertia, panels, "
                     "sensors, disturbance) and the controller's nominal model fixed. Writes DIR/config.toml, "
                     "DIR/samples.jsonl (one row per sample, append-only: rerunning the same command resumes) and "
-                    "DIR/summary.json. Exit code 0 = the pass rate reaches required_pass_rate, 1 = it does not, "
-                    "2 = bad input, 130 = interrupted.")
-    sp.add_argument("name", help="scenario name: slew, slew3d, track")
-    sp.add_argument("--samples", type=int, metavar="N", help="number of samples (default: the config's samples)")
+                    "DIR/summary.json (DIR defaults to runs/montecarlo-NAME); print the pass rates, the verdict "
+                    "and the percentiles. Exit code 0 = every sample done and the requirement shown: the one-sided "
+                    f"95 % lower bound (Clopper–Pearson) of the pass rate reaches required_pass_rate (default "
+                    f"{DEFAULT_REQUIRED}: {_zero_failure_samples(DEFAULT_REQUIRED)} samples without a failure); "
+                    "1 = not shown (failures, or too few samples: the table says how many would do); 2 = bad input; "
+                    "130 = interrupted.")
+    sp.add_argument("name", help="scenario name: slew, slew3d or track")
+    sp.add_argument("--samples", type=int, metavar="N",
+                    help=f"number of samples (default: the config's, {DEFAULT_SAMPLES} built in); a larger N extends "
+                         "a campaign")
     sp.add_argument("--seed", type=seed_argument, metavar="S", help="campaign seed (default: the config's seed)")
     sp.add_argument("--workers", type=int, default=1, metavar="W", help="parallel workers (default 1: this process)")
     sp.add_argument("--executor", default="local", metavar="local|dask",
@@ -329,19 +401,32 @@ def _check_only(args, campaign) -> None:
 
 def _rerun_only(args, campaign, out: Path, say) -> int:
     from scenarios.campaign import check_folder, read_rows, record_sample
+    from scenarios.campaign.statistics import sample_table
 
     check_folder(args.name, campaign, out)
     rows, _ = read_rows(out)
     info = record_sample(args.name, campaign, args.only, out / f"sample-{args.only}", rows.get(args.only),
                          command=args.command_line)
     row = info["row"]
-    say(json.dumps({k: row[k] for k in ("index", "status", "pass", "criteria", "metrics")}, indent=1))
+    say(sample_table(row))
     if "matches_table" in info:
         say(f"stored row {'matches' if info['matches_table'] else 'DIFFERS'} "
             f"(max relative difference {info['max_relative_difference']:.3g})")
     if "recording" in info:
         say(f"recording: {info['recording']}")
     return EXIT_INTERRUPTED if INTERRUPTS.received is not None else EXIT_OK if row["pass"] else EXIT_FAILED
+
+
+def _too_few_note(campaign) -> str:
+    """A note, before it runs, when the campaign is too small to show its requirement even without a failure."""
+    from scenarios.campaign.statistics import lower_bound, percents, samples_needed
+
+    n, required = campaign.samples, campaign.required_pass_rate
+    if lower_bound(n, n) >= required:
+        return ""
+    best, req = percents(lower_bound(n, n), required)
+    return (f"note: {n} samples cannot show required_pass_rate = {req}: without any failure their 95 % lower bound "
+            f"is {best}; it takes {samples_needed(required)} samples (the verdict will be NOT MET, exit code 1)")
 
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
@@ -356,7 +441,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     from scenarios.folders import campaign_folder, replace_with_empty
 
     def say(text: str) -> None:
-        if not args.quiet:
+        if text and not args.quiet:
             print(text, flush=True)
 
     try:
@@ -366,6 +451,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         else:
             check_campaign(campaign, workers=args.workers, executor=args.executor, batch=args.batch,
                            scheduler=args.scheduler, record_worst=args.record_worst)
+            say(_too_few_note(campaign))
         with campaign_folder(_default_out(args, f"runs/montecarlo-{args.name}"), force=args.force,
                              command=args.command_line) as out:
             if args.force:
@@ -402,74 +488,113 @@ def scenario_config_header(scenario: Scenario) -> str:
             "Override one value with --set key.path=value (same dotted paths as here).")
 
 
+# What `pptc compare` runs, by scenario (the help text says it without importing the scenarios; a test checks it
+# against each scenario's `controllers`).
+COMPARE_CONTROLLERS = {
+    ("slew", "slew3d", "track"): ("pptc", "mrp-feedback", "dsc", "ppc-exp"),
+    ("paper-ex2",): ("proposed", "dsc", "ppc-exp", "ablation-constant-leakage", "ablation-exp-funnel",
+                     "ablation-constant-rate"),
+}
+RUN_EXIT = ("Exit code 0 = completed: reached the end time, funnel kept, every target met; 1 = funnel breached, "
+            "non-finite, a target missed or an internal error; 2 = bad input (nothing run, nothing written); "
+            "130 = interrupted (the folder is complete up to then).")
+
+
+def _compare_description() -> str:
+    runs = "; ".join(f"{', '.join(names)}: {', '.join(ctrls)}" for names, ctrls in COMPARE_CONTROLLERS.items())
+    return ("Run every controller of a scenario one after the other, with the same config and seed (" + runs +
+            "; paper-ex1 and open-loop have no controllers to compare). A controller that refuses the config is "
+            "listed and skipped. Writes DIR/CONTROLLER/ (a run folder each: config.toml, summary.json, "
+            "timeseries.npz, recording.rrd) and DIR/comparison.json, and prints one table (DIR defaults to "
+            "runs/compare-NAME). Exit code 0 = every controller that ran reached its end time (a missed target "
+            "shows in the table), 1 = one of them breached its funnel, went non-finite or failed, 2 = bad input "
+            "(nothing run: also when every controller refuses), 130 = interrupted.")
+
+
+def _run_options(sp, single: bool) -> None:
+    """The options of ``run`` (single) and ``compare``."""
+    sp.add_argument("--config", metavar="FILE.toml", help="scenario config file (default: the scenario's defaults; "
+                    "`pptc config NAME` prints them)")
+    sp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                    help="override a config value, repeatable; VALUE is TOML (30.0, [0.0, 0.0, 1.0], \"pptc\"), "
+                         "else a string")
+    if single:
+        sp.add_argument("--controller", metavar="NAME",
+                        help="run this controller (default: the config's; the choices are in `pptc compare --help`)")
+    default = "runs/NAME" if single else "runs/compare-NAME"
+    sp.add_argument("--out", metavar="DIR", help=f"output folder (default {default}; replaced whole at the end)")
+    sp.add_argument("--seed", type=seed_argument, default=0, help="random seed of the sensor noise (default 0)")
+    sp.add_argument("--no-record", action="store_true", help="do not write the Rerun recording(s)")
+    if single:
+        sp.add_argument("--spawn", action="store_true",
+                        help="also open a live Rerun viewer (only where a display exists)")
+    sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.add_argument("--force", action="store_true",
+                    help="replace the output folder even if it is not a pptc folder of this kind")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="pptc",
-        description="Practical prescribed-time prescribed-performance control: scenarios, paper examples, runs. "
-                    "Exit codes: 0 completed and funnel/targets met, 1 funnel breached / non-finite / target missed, "
-                    "2 bad input, 130 interrupted.",
+        description="Practical prescribed-time prescribed-performance control: scenarios, paper examples, runs, "
+                    "Monte Carlo campaigns. Exit codes: 0 completed and funnel/targets met (montecarlo: the "
+                    "requirement shown by the 95 % lower bound), 1 funnel breached / non-finite / target missed / "
+                    "requirement not shown, 2 bad input, 130 interrupted. `pptc COMMAND --help` says more.",
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     sp = sub.add_parser("list", help="list the scenarios", description="List the scenarios with a one-line summary.")
     sp.set_defaults(func=cmd_list)
 
-    def run_options(sp, single: bool):
-        sp.add_argument("--config", metavar="FILE.toml", help="scenario config file (default: the scenario's defaults)")
-        sp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
-                        help="override a config value; VALUE is TOML (30.0, [0.0, 0.0, 1.0], \"pptc\"), else a string")
-        if single:
-            sp.add_argument("--controller", metavar="NAME", help="run this controller (see `pptc compare --help`)")
-        sp.add_argument("--out", metavar="DIR", help="output folder")
-        sp.add_argument("--seed", type=seed_argument, default=0, help="random seed (sensor noise, dispersions)")
-        sp.add_argument("--no-record", action="store_true", help="do not write a Rerun recording")
-        if single:
-            sp.add_argument("--spawn", action="store_true",
-                            help="also open a live Rerun viewer (only where a display exists)")
-        sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
-        sp.add_argument("--force", action="store_true",
-                        help="replace the output folder even if it is not a pptc folder of this kind")
-
     sp = sub.add_parser("run", help="run a scenario and write a run folder",
-                        description="Run a named scenario and write DIR/config.toml, DIR/summary.json, "
-                                    "DIR/timeseries.npz and DIR/recording.rrd. Exit code 0 = completed and funnel "
-                                    "kept, 1 = funnel breached / non-finite / target missed, 2 = bad input, "
-                                    "130 = interrupted.")
+                        description="Run a named scenario with one controller and write DIR/config.toml, "
+                                    "DIR/summary.json, DIR/timeseries.npz and DIR/recording.rrd (DIR defaults to "
+                                    "runs/NAME); print its table. " + RUN_EXIT)
     sp.add_argument("name", help="scenario name (see `pptc list`)")
-    run_options(sp, single=True)
+    _run_options(sp, single=True)
     sp.set_defaults(func=cmd_run)
 
-    sp = sub.add_parser("compare", help="run every controller on one scenario, one table",
-                        description="Run every controller of a scenario (attitude scenarios: pptc, mrp-feedback) "
-                                    "with the same config; write DIR/<controller>/ run folders and "
-                                    "DIR/comparison.json, print one table.")
-    sp.add_argument("name", help="scenario name")
-    run_options(sp, single=False)
+    sp = sub.add_parser("compare", help="run every controller of a scenario, one table",
+                        description=_compare_description())
+    sp.add_argument("name", help="scenario name: slew, slew3d, track or paper-ex2")
+    _run_options(sp, single=False)
     sp.set_defaults(func=cmd_compare)
 
     sp = sub.add_parser("paper", help="run both paper examples and print their tables",
-                        description="Run the paper's Example 1 and Example 2 into DIR/paper-ex1 and DIR/paper-ex2.")
+                        description="Run the paper's Example 1 and Example 2 with their default configs and seed 0 "
+                                    "into DIR/paper-ex1 and DIR/paper-ex2 (DIR defaults to runs/paper); print their "
+                                    "tables and the claim-by-claim comparison with the paper. Exit code: the larger of "
+                                    "the two runs' exit codes, as for `pptc run` (an interrupt stops at once: 130).")
     sp.add_argument("--out", metavar="DIR", help="output folder (default runs/paper)")
     sp.add_argument("--no-record", action="store_true", help="do not write Rerun recordings")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     sp.add_argument("--force", action="store_true",
-                    help="replace the output folder even if it is not a pptc folder of this kind")
+                    help="replace the output folders even if they are not pptc run folders")
     sp.set_defaults(func=cmd_paper)
 
-    sp = sub.add_parser("show", help="print a finished run's summary", description="Print DIR/summary.json readably.")
-    sp.add_argument("dir", help="run folder")
+    sp = sub.add_parser("show", help="print the tables of a run, a comparison or a campaign",
+                        description="Print the tables of a finished (or interrupted) folder, rebuilt from what it "
+                                    "holds: a run (DIR/summary.json), a comparison (DIR/comparison.json), a Monte "
+                                    "Carlo campaign (DIR/summary.json beside DIR/samples.jsonl), or one of its samples "
+                                    "(DIR/worst/, DIR/sample-INDEX/). Writes nothing. Exit code 0, or 2 for a folder "
+                                    "that is none of these.")
+    sp.add_argument("dir", help="run, compare or campaign folder")
     sp.set_defaults(func=cmd_show)
 
     sp = sub.add_parser("view", help="open a run's recording in the Rerun viewer",
-                        description="Open DIR/recording.rrd in the Rerun viewer (needs a display).")
-    sp.add_argument("dir", help="run folder")
+                        description="Open DIR/recording.rrd in the Rerun viewer (needs a display; without one it "
+                                    "prints how to serve it to a browser on this machine and exits 1). A comparison "
+                                    "has one recording per controller: pptc view DIR/CONTROLLER; a campaign's worst "
+                                    "sample: pptc view DIR/worst.")
+    sp.add_argument("dir", help="run folder (holding recording.rrd)")
     sp.set_defaults(func=cmd_view)
 
     add_montecarlo_parser(sub)
 
     sp = sub.add_parser("config", help="print a scenario's full config file with comments",
-                        description="Print every parameter of a scenario with its default and unit, as TOML.")
-    sp.add_argument("name", help="scenario name")
+                        description="Print every parameter of a scenario with its default and unit, as TOML (a file "
+                                    "for --config). Writes nothing.")
+    sp.add_argument("name", help="scenario name (see `pptc list`)")
     sp.set_defaults(func=cmd_config)
     return p
 

@@ -152,7 +152,7 @@ class MonteCarloConfig:
     samples: int = 1000  # number of samples, indices 0 .. samples − 1 (--samples overrides)
     seed: int = 0  # campaign seed S: sample i draws from SeedSequence(S, spawn_key=(i, group)) (--seed overrides)
     pass_criteria: tuple[str, ...] = ("funnel_kept", "precision_after_T")  # all must hold for a sample to pass
-    required_pass_rate: float = 0.999  # fraction of samples that must pass for exit code 0
+    required_pass_rate: float = 0.999  # exit code 0 needs the pass rate's one-sided 95 % lower bound >= this
     worst_count: int = 10  # samples listed as the worst in summary.json (every failing sample is listed too)
     dispersion: DispersionConfig = field(default_factory=DispersionConfig)  # what is dispersed in the truth
     scenario: SlewConfig = field(default_factory=SlewConfig)  # the base scenario: nominal spacecraft, controller
@@ -170,8 +170,10 @@ class MonteCarloConfig:
                 raise ValueError(f"pass_criteria entry {c!r} is not allowed; allowed: {', '.join(PASS_CRITERIA)}")
         if len(set(self.pass_criteria)) != len(self.pass_criteria):
             raise ValueError(f"pass_criteria = {list(self.pass_criteria)!r} names a criterion twice")
-        if not 0.0 <= self.required_pass_rate <= 1.0:
-            raise ValueError(f"required_pass_rate = {self.required_pass_rate!r} must be in [0, 1]")
+        if not 0.0 <= self.required_pass_rate < 1.0:  # also refuses nan
+            raise ValueError(f"required_pass_rate = {self.required_pass_rate!r} must be in [0, 1): the requirement "
+                             "is judged on the pass rate's 95 % lower bound, which no finite campaign brings to 1 "
+                             "(n passes out of n show 0.05^(1/n))")
         if isinstance(self.worst_count, bool) or not isinstance(self.worst_count, int) or self.worst_count < 0:
             raise ValueError(f"worst_count = {self.worst_count!r} must be an integer >= 0")
         ini, c = self.dispersion.initial, self.scenario.controller

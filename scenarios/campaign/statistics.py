@@ -4,15 +4,19 @@ failing and the worst samples, rank correlations of the drawn parameters, throug
 from __future__ import annotations
 
 import math
+import textwrap
 from typing import Any
 
 import numpy as np
 
 from scenarios.campaign.config import PASS_CRITERIA, MonteCarloConfig
+from scenarios.tables import Column, render
 
-__all__ = ["severity", "summarize", "summary_table"]
+__all__ = ["CONFIDENCE", "lower_bound", "requirement", "sample_table", "samples_needed", "severity", "summarize",
+           "summary_table"]
 
 PERCENTILES = (1, 5, 50, 95, 99)
+CONFIDENCE = 0.95  # of the one-sided lower bound on which a campaign's requirement is judged
 
 
 def _stats(values: list) -> dict:
@@ -25,8 +29,9 @@ def _stats(values: list) -> dict:
     return out
 
 
-def _lower_bound(passes: int, n: int, confidence: float = 0.95) -> float:
-    """One-sided Clopper–Pearson lower confidence bound of a pass rate."""
+def lower_bound(passes: int, n: int, confidence: float = CONFIDENCE) -> float:
+    """One-sided Clopper–Pearson lower confidence bound of a pass rate (0 for no pass; (1 − confidence)^(1/n) for
+    n passes out of n)."""
     if n == 0 or passes == 0:
         return 0.0
     from scipy.stats import beta
@@ -34,8 +39,51 @@ def _lower_bound(passes: int, n: int, confidence: float = 0.95) -> float:
     return float(beta.ppf(1.0 - confidence, passes, n - passes + 1))
 
 
+def samples_needed(required: float, failures: int = 0, confidence: float = CONFIDENCE) -> int | None:
+    """The smallest sample count n whose lower bound with n − ``failures`` passes reaches ``required``: how many
+    samples show the requirement if no sample fails beyond ``failures`` (None for ``required`` >= 1, which no
+    finite campaign shows).
+
+    With no failure the bound is (1 − confidence)^(1/n), so n = ⌈ln(1 − confidence) / ln(required)⌉ (2995 for
+    99.9 %); the search below starts there and uses :func:`lower_bound` itself, so the count agrees with the
+    verdict to the last bit.
+    """
+    if required >= 1.0:
+        return None
+    if required <= 0.0:
+        return max(failures, 1)
+
+    def shows(n: int) -> bool:
+        return lower_bound(n - failures, n, confidence) >= required
+
+    n_min = max(failures, 1)
+    n = max(n_min, math.ceil(math.log(1.0 - confidence) / math.log(required)) - 2)  # the closed form, less a margin
+    if shows(n):
+        while n > n_min and shows(n - 1):
+            n -= 1
+        return n
+    lo, hi = n, 2 * n
+    while not shows(hi):
+        lo, hi = hi, 2 * hi
+    while hi - lo > 1:  # shows(hi) and not shows(lo)
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if shows(mid) else (mid, hi)
+    return hi
+
+
 def _rate(passes: int, n: int) -> dict:
-    return {"count": passes, "of": n, "rate": passes / n if n else None, "lower_95": _lower_bound(passes, n)}
+    return {"count": passes, "of": n, "rate": passes / n if n else None, "lower_95": lower_bound(passes, n)}
+
+
+def requirement(pass_rate: dict, done: int, samples: int) -> dict:
+    """The campaign's verdict from its counts: met when every sample is done and the 95 % lower bound of the
+    pass rate reaches the required rate (the point rate alone shows nothing: 20/20 is 100 %, and its lower bound
+    86 %); with the sample counts that would show it (``samples_needed``: if no further sample fails;
+    ``samples_needed_without_failure``: a campaign without any failure)."""
+    passes, n, required = pass_rate["count"], pass_rate["of"], pass_rate["required"]
+    return {"confidence": CONFIDENCE, "met": bool(done == samples and n > 0 and lower_bound(passes, n) >= required),
+            "samples_needed": samples_needed(required, n - passes),
+            "samples_needed_without_failure": samples_needed(required)}
 
 
 def severity(row: dict) -> tuple:
@@ -64,9 +112,8 @@ def summarize(campaign: MonteCarloConfig, rows: dict[int, dict], base: dict) -> 
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
     metric_names = sorted({k for r in chosen for k in r["metrics"]})
     param_names = sorted({k for r in chosen for k in r["params"]})
-    overall = _rate(passes, n) | {"required": campaign.required_pass_rate,
-                                  "met": n == campaign.samples and n > 0
-                                  and passes / n >= campaign.required_pass_rate}
+    overall = _rate(passes, n) | {"required": campaign.required_pass_rate}
+    overall |= requirement(overall, n, campaign.samples)
     ranked = sorted(chosen, key=severity)
     summary = dict(base)
     summary.update(
@@ -116,30 +163,124 @@ def _throughput(campaign: MonteCarloConfig, rows: list[dict], wall: float | None
             "wall_time_s_this_invocation": wall}
 
 
-def summary_table(summary: dict) -> str:
-    """The few lines printed at the end of a campaign."""
+# ----------------------------------------------------------------------------------------- the printed tables
+RATE_LEGEND = ("passed: samples that meet the criterion (pass: all of the pass criteria) · rate: passed / of · "
+               "lower 95 %: one-sided 95 % Clopper–Pearson lower confidence bound of the rate; the requirement is "
+               "judged on it")
+METRIC_ROWS = (  # (summary.json key, label, unit, the worst is the smallest)
+    ("funnel_margin_min", "funnel margin", "-", True),
+    ("true_funnel_margin_min", "true funnel margin", "-", True),
+    ("pointing_error_at_T_deg", "err@T", "deg", False),
+    ("max_pointing_error_after_T_deg", "max err>T", "deg", False),
+    ("max_knowledge_error_after_T_deg", "know>T", "deg", False),
+    ("peak_commanded_torque_Nm", "peak τ cmd", "N m", False),
+    ("saturated_time_s", "saturated", "s", False),
+    ("torque_total_variation", "TV(τ)", "N m", False),
+    ("residual_vibration_rad", "resid", "rad", False),
+)
+METRIC_LEGEND = ("p1, p50, p99: percentiles over the samples · worst: the smallest margin, the largest of the others "
+                 "· funnel margin: smallest 1 − max_i |e_i|/ρ_i, e the navigated error (true: the true error) · "
+                 "err@T: pointing error at T · max err>T, know>T: largest true pointing and knowledge errors after T "
+                 "· peak τ cmd: largest commanded torque component · saturated: time at the torque limit · TV(τ): "
+                 "total variation of the torque · resid: largest panel deflection after T")
+
+
+def percents(*rates: float) -> list[str]:
+    """Rates as percentages with the fewest decimals (at least 2) that keep different rates apart and show no rate
+    below 1 as 100 %: 99.8999 % is not printed as the 99.90 % it fails to reach."""
+    for d in range(2, 12):
+        texts = [f"{100 * r:.{d}f}" for r in rates]
+        apart = all((a == b) == (x == y) for a, x in zip(texts, rates, strict=True)
+                    for b, y in zip(texts, rates, strict=True))
+        if apart and all(r == 1.0 or float(t) < 100.0 for t, r in zip(texts, rates, strict=True)):
+            break
+    return [f"{t} %" for t in texts]
+
+
+def verdict(summary: dict) -> str:
+    """The requirement's verdict in words, computed from the pass counts (a summary written by an older pptc, which
+    judged the point rate, is judged again here)."""
     pr = summary["pass_rate"]
-    lines = [f"samples done: {summary['done']} of {summary['samples']}   statuses: {summary['statuses']}"]
-    rate = "-" if pr["rate"] is None else f"{100 * pr['rate']:.2f} %"
-    lines.append(f"pass ({' and '.join(summary['pass_criteria'])}): {pr['count']}/{pr['of']} = {rate}"
-                 f"  (95 % lower bound {100 * pr['lower_95']:.2f} %, required {100 * pr['required']:.2f} %)")
-    for c, r in summary["criteria"].items():
-        lines.append(f"  {c:<20} {r['count']:>6}/{r['of']}")
-    lines.append(f"{'metric':<34} {'p1':>10} {'p50':>10} {'p99':>10} {'worst':>10}")
-    for k, low_is_bad in (("funnel_margin_min", True), ("true_funnel_margin_min", True),
-                          ("pointing_error_at_T_deg", False), ("max_pointing_error_after_T_deg", False),
-                          ("max_knowledge_error_after_T_deg", False), ("peak_commanded_torque_Nm", False),
-                          ("torque_total_variation", False), ("residual_vibration_rad", False)):
-        s = summary["metrics"].get(k, {})
+    passes, n, required = pr["count"], pr["of"], pr["required"]
+    verdict_ = requirement(pr, summary["done"], summary["samples"])
+    lower = lower_bound(passes, n)
+    rate_t, lower_t, req_t = percents(passes / n if n else 0.0, lower, required)
+    if n == 0:
+        return "requirement: not judged: no sample done"
+    if summary["done"] < summary["samples"]:
+        return (f"requirement: not judged: {summary['done']} of {summary['samples']} samples done (rerun the same "
+                "command to resume)")
+    if verdict_["met"]:
+        return f"requirement: MET ({passes}/{n} passed; 95 % lower bound {lower_t} >= required {req_t})"
+    head = f"requirement: NOT MET ({passes}/{n} passed; 95 % lower bound {lower_t} < required {req_t})"
+    need, need0 = verdict_["samples_needed"], verdict_["samples_needed_without_failure"]
+    if need is None:
+        return head + f"\n  no finite campaign shows a required rate of {req_t}"
+    failures = n - passes
+    if passes / n < required:
+        why = f"the pass rate itself ({rate_t}) is below it"
+    else:
+        why = f"too few samples: {n} passes out of {n} cannot show more than {lower_t}" if not failures else \
+            f"too few samples for {failures} failure{'s' if failures > 1 else ''}"
+    more = f"{need0} samples without a failure would show it" if not failures else \
+        f"{need} samples in all would show it if none of the others failed ({need0} without any failure)"
+    why = f"{why}; {more} (--samples {need} extends this campaign, keeping the {n} done)"
+    return "\n".join([head, *textwrap.wrap(why, 110, initial_indent="  ", subsequent_indent="  ")])
+
+
+def summary_table(summary: dict) -> str:
+    """What a campaign prints at its end (and ``pptc show``): the counts, the pass rates with their lower bounds and
+    the verdict, the metrics' percentiles, the failing samples, the compute."""
+    statuses = ", ".join(f"{k} {v}" for k, v in summary["statuses"].items()) or "none"
+    required = percents(summary["pass_rate"]["required"])[0]
+    lines = [f"samples: {summary['done']} of {summary['samples']} done   statuses: {statuses}",
+             f"pass = {' and '.join(summary['pass_criteria'])}; required: pass rate >= {required}, shown by its 95 % "
+             "lower bound"]
+    rates = [("pass", summary["pass_rate"]), *summary["criteria"].items()]
+    body = []
+    for name, r in rates:
+        rate_t, lower_t = percents(r["rate"] or 0.0, r["lower_95"]) if r["of"] else ("-", "-")
+        body.append([name, r["count"], r["of"], rate_t.removesuffix(" %"), lower_t.removesuffix(" %")])
+    lines.append(render([Column("criterion"), Column("passed", "samples"), Column("of", "samples"),
+                         Column("rate", "%"), Column("lower 95 %", "%")], body, RATE_LEGEND))
+    lines.append(verdict(summary))
+    body = []
+    for key, label, unit, low_is_bad in METRIC_ROWS:
+        s = summary["metrics"].get(key, {})
         if s.get("n"):
-            worst = s["min"] if low_is_bad else s["max"]
-            lines.append(f"{k:<34} {s['p1']:>10.4g} {s['p50']:>10.4g} {s['p99']:>10.4g} {worst:>10.4g}")
-    for f in summary["failures"][:20]:
-        lines.append(f"FAILED sample {f['index']}: {', '.join(f['failed_criteria'])} ({f['status']}: {f['message']})")
-    if len(summary["failures"]) > 20:
-        lines.append(f"... and {len(summary['failures']) - 20} more failing samples in summary.json")
+            body.append([label, f"[{unit}]", s["p1"], s["p50"], s["p99"], s["min"] if low_is_bad else s["max"]])
+    if body:
+        lines.append(render([Column("metric"), Column("unit"), *(Column(c, "", ".4g") for c in ("p1", "p50", "p99",
+                                                                                                "worst"))],
+                            body, METRIC_LEGEND))
+    lines += _failures(summary["failures"])
     t = summary["throughput"]
     if t["compute_s_per_sample"] is not None:
         lines.append(f"compute: {t['compute_s_per_sample']:.3f} s per sample, "
-                     f"{t['us_per_satellite_physics_step']:.2f} us per satellite-physics-step")
+                     f"{t['us_per_satellite_physics_step']:.2f} µs per satellite-physics-step")
+    return "\n".join(lines)
+
+
+def _failures(failures: list[dict]) -> list[str]:
+    lines = [f"FAILED sample {f['index']}: {', '.join(f['failed_criteria']) or 'no criterion failed'} "
+             f"({f['status']}: {f['message']})" for f in failures[:20]]
+    if len(failures) > 20:
+        lines.append(f"... and {len(failures) - 20} more failing samples in summary.json")
+    return lines
+
+
+def sample_table(row: dict, label: str = "sample") -> str:
+    """One sample (``--only``, ``pptc show`` of a sample's or the worst sample's folder): its verdict, its attitude
+    table, its drawn parameters."""
+    from scenarios.attitude.metrics import attitude_table
+
+    criteria = ", ".join(f"{c} {'yes' if ok else 'no'}" for c, ok in row["criteria"].items())
+    lines = [f"{label} {row['index']}: {'PASS' if row['pass'] else 'FAIL'}   status: {row['status']} "
+             f"({row['message']})", f"criteria: {criteria}",
+             attitude_table({f"{label} {row['index']}": row["metrics"]}, label=label)]
+    params = sorted(row["params"].items())
+    if params:
+        lines.append(render([Column("drawn parameter"), Column("value", "", ".6g")], [list(p) for p in params],
+                            "the unit is the name's last part (kgm2: kg m², Nm_rad: N m/rad, Nms_rad: N m s/rad, "
+                            "rad_s: rad/s, deg: degrees; no unit part: dimensionless)"))
     return "\n".join(lines)
