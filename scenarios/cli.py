@@ -333,7 +333,10 @@ def _show_sample(s: dict, path: Path) -> str:
 def cmd_view(args) -> int:
     rrd = Path(args.dir) / "recording.rrd"
     if not rrd.is_file():
-        raise FolderError(f"no recording at {rrd} (was the run made with --no-record?)")
+        inside = sorted(str(p.parent) for p in Path(args.dir).glob("*/recording.rrd"))  # a comparison, a campaign
+        hint = f"; the folder holds recordings in: {', '.join(inside)} (pptc view one of them)" if inside else \
+            " (was the run made with --no-record?)"
+        raise FolderError(f"no recording at {rrd}{hint}")
     if not _display():
         _err("pptc view", f"no display found. Serve it to a browser instead: {_serve_hint(rrd)}")
         return EXIT_FAILED

@@ -18,10 +18,52 @@ def run(*args, timeout=120):
 
 
 @pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["list", "--help"], ["compare", "--help"],
-                                  ["paper", "--help"], ["show", "--help"], ["view", "--help"], ["config", "--help"]])
+                                  ["paper", "--help"], ["show", "--help"], ["view", "--help"], ["config", "--help"],
+                                  ["montecarlo", "--help"]])
 def test_help(args):
     p = run(*args)
     assert p.returncode == 0 and "usage: pptc" in p.stdout
+
+
+def _help(command: str) -> str:
+    from scenarios.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    return " ".join(sub.choices[command].format_help().split())  # the words, whatever the terminal's width
+
+
+def test_compare_help_names_what_it_runs_and_where_it_writes():
+    from scenarios.cli import COMPARE_CONTROLLERS
+    from scenarios.registry import get_scenario, scenario_names
+
+    with_controllers = {n for n in scenario_names() if get_scenario(n).controllers}
+    assert {n for names in COMPARE_CONTROLLERS for n in names} == with_controllers
+    text = _help("compare")
+    for names, controllers in COMPARE_CONTROLLERS.items():
+        for name in names:
+            assert get_scenario(name).controllers == controllers  # what compare runs (cmd_compare)
+        assert f"{', '.join(names)}: {', '.join(controllers)}" in text
+    for words in ("DIR/CONTROLLER/", "DIR/comparison.json", "runs/compare-NAME", "Exit code 0", "130"):
+        assert words in text
+
+
+def test_every_help_says_where_it_writes_and_its_defaults():
+    from scenarios.campaign import MonteCarloConfig
+    from scenarios.campaign.statistics import samples_needed
+    from scenarios.cli import DEFAULT_REQUIRED, DEFAULT_SAMPLES, _zero_failure_samples
+
+    assert (DEFAULT_SAMPLES, DEFAULT_REQUIRED) == (MonteCarloConfig().samples, MonteCarloConfig().required_pass_rate)
+    assert _zero_failure_samples(DEFAULT_REQUIRED) == samples_needed(DEFAULT_REQUIRED) == 2995
+    expected = {"run": ["runs/NAME", "DIR/summary.json", "(default 0)", "Exit code 0"],
+                "paper": ["runs/paper", "DIR/paper-ex1", "seed 0", "Exit code"],
+                "show": ["comparison.json", "samples.jsonl", "Writes nothing", "2 for a folder"],
+                "montecarlo": ["runs/montecarlo-NAME", "95 % lower bound", "required_pass_rate (default 0.999: 2995 "
+                               "samples without a failure)", f"{DEFAULT_SAMPLES} built in", "default 50"],
+                "view": ["DIR/recording.rrd", "DIR/worst"], "config": ["Writes nothing"]}
+    for command, words in expected.items():
+        text = _help(command)
+        for w in words:
+            assert w in text, (command, w)
 
 
 def test_python_dash_m_is_the_same_cli():
@@ -59,6 +101,15 @@ def test_run_writes_a_complete_folder(ex1_folder):
     assert ts["20/energy"][-1] == pytest.approx(m["20"]["energy"], rel=1e-12)
     assert "sigma_bars = [20.0, 100.0]" in (out / "config.toml").read_text()
     assert not list(out.glob(".*.tmp"))  # nothing half-written left behind
+
+
+def test_show_of_a_paper_run_prints_its_table_and_no_empty_field(ex1_folder):
+    out, _ = ex1_folder
+    shown = run("show", str(out))
+    assert shown.returncode == 0, shown.stderr
+    assert "None" not in shown.stdout and "controller:" not in shown.stdout  # Example 1 has no controller choice
+    s = json.loads((out / "summary.json").read_text())
+    assert s["table"] in shown.stdout and "scenario: paper-ex1   seed: 0" in shown.stdout
 
 
 def test_config_file_round_trip_repeats_the_run(ex1_folder, tmp_path):
@@ -201,9 +252,17 @@ def test_compare_writes_one_table(tmp_path):
     assert p.returncode == 0, p.stderr
     c = json.loads((tmp_path / "comparison.json").read_text())
     assert set(c["metrics"]) == {"pptc", "mrp-feedback", "dsc", "ppc-exp"}
-    assert "pptc" in p.stdout and "mrp-feedback" in p.stdout and "ppc-exp" in p.stdout
+    from tests.aligned import assert_aligned, table_block
+
+    block = table_block(p.stdout, "controller", 4)
+    rows = {r[0]: r for r in assert_aligned(block)}
+    assert list(rows) == ["pptc", "mrp-feedback", "dsc", "ppc-exp"]
+    assert [r[1] for r in rows.values()] == [c["status"][k] for k in rows]  # the status column
     for name in ("pptc", "mrp-feedback", "dsc", "ppc-exp"):
         assert (tmp_path / name / "timeseries.npz").exists()
+    shown = run("show", str(tmp_path))  # the same table, rebuilt from comparison.json
+    assert shown.returncode == 0 and table_block(shown.stdout, "controller", 4) == block
+    assert "None" not in shown.stdout and "run folders: " in shown.stdout
 
 
 def test_make_run_job_writes_summary_trajectories_and_recording(tmp_path):
@@ -223,6 +282,18 @@ def test_make_run_job_writes_summary_trajectories_and_recording(tmp_path):
     assert np.max(np.abs(ts["torque_B"])) == pytest.approx(m["peak_torque_Nm"]) and m["peak_torque_Nm"] <= 40.0
     assert (tmp_path / "recording.rrd").stat().st_size > 10_000
     assert s["sim_time_s"] == 31.0 and s["wall_time_s"] > 0
+    # the table printed: units under the names, columns aligned, the figures those of summary.json
+    from tests.aligned import assert_aligned, table_block, units_of
+
+    block = table_block(p.stdout, "controller", 1)
+    units = units_of(block)
+    assert units["err@T"] == units["max err>T"] == "[deg]" and units["t<0.01°"] == "[s]" and units["margin"] == "[-]"
+    assert units["peak τ"] == units["TV(τ)"] == "[N m]" and units["∫τ²dt"] == "[N²m²s]" and units["resid"] == "[rad]"
+    row = dict(zip(units, assert_aligned(block)[0], strict=True))
+    assert row["controller"] == "pptc" and float(row["peak τ"]) == pytest.approx(m["peak_torque_Nm"], abs=0.005)
+    assert float(row["err@T"]) == pytest.approx(m["pointing_error_at_T_deg"], rel=1e-3)
+    assert "legend: err@T: true pointing error at the prescribed time T" in p.stdout and "TV(τ): total variation" in \
+        p.stdout
     # the navigation: true and knowledge errors apart, the estimate, its 3σ, the bias, the star-tracker samples
     for k in ("rms_pointing_error_after_T_deg", "max_knowledge_error_after_T_deg", "rms_knowledge_error_after_T_deg",
               "true_funnel_margin_min"):

@@ -7,6 +7,8 @@ import signal
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from scenarios import folders, runfolder, runner
 from scenarios.cli import main
@@ -204,6 +206,66 @@ def test_show_prints_a_comparison_and_a_campaign(tmp_path, capsys):
     assert c["kind"] == "compare" and set(c["status"]) == {"pptc", "mrp-feedback", "dsc", "ppc-exp"}
     code, text, _ = run_cli(capsys, "show", str(out))
     assert code == 0 and "pptc" in text and "mrp-feedback" in text and "err@T" in text
+    from tests.aligned import assert_aligned, table_block
+
+    rows = assert_aligned(table_block(text, "controller", 4))
+    assert {r[0]: r[1] for r in rows} == c["status"] and "None" not in text
+
+
+def test_show_rebuilds_the_table_the_run_printed(old_run, capsys):
+    from tests.aligned import assert_aligned, table_block
+
+    code, text, err = run_cli(capsys, "show", str(old_run))
+    s = json.loads((old_run / "summary.json").read_text())
+    assert code == 0, err
+    block = table_block(text, "controller", 1)
+    assert block == table_block(s["table"], "controller", 1)  # what `pptc run` printed
+    assert assert_aligned(block)[0][0] == "pptc" and "None" not in text and '{"' not in text
+    assert f"recording: {old_run / 'recording.rrd'}" in text
+
+
+def test_show_refuses_a_folder_that_is_not_pptcs(tmp_path, capsys):
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("x")
+    code, text, err = run_cli(capsys, "show", str(tmp_path / "mine"))
+    assert code == 2 and text == "" and "is not a pptc folder (it holds 1 entry and no summary.json)" in err
+
+
+HOSTILE = st.one_of(st.none(), st.booleans(), st.sampled_from([1e12, -1e12, 1e-300, 1e300, 0.0, "fast", "a  b\nc",
+                                                              [1, 2], {"x": 1}, "x" * 200]),
+                    st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**15, 10**15))
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(values=st.dictionaries(st.sampled_from(["pointing_error_at_T_deg", "time_below_1deg_s", "funnel_margin_min",
+                                               "peak_torque_Nm", "torque_energy", "residual_vibration_rad",
+                                               "max_knowledge_error_after_T_deg"]), HOSTILE, max_size=7))
+def test_show_keeps_its_columns_whatever_the_summary_holds(old_run, tmp_path, capsys, values):
+    from tests.aligned import assert_aligned, table_block
+
+    out = tmp_path / "hostile"
+    out.mkdir(exist_ok=True)
+    s = json.loads((old_run / "summary.json").read_text())
+    s["metrics"].update(values)
+    (out / "summary.json").write_text(json.dumps(s))  # NaN and Infinity as Python's json writes and reads them
+    code, text, err = run_cli(capsys, "show", str(out))
+    assert code == 0 and "Traceback" not in err, err
+    assert_aligned(table_block(text, "controller", 1))
+
+
+@pytest.mark.parametrize("drop, change, code, words", [
+    (["status"], {}, 2, "not a complete pptc run summary (KeyError: 'status')"),
+    (["table"], {"metrics": [1]}, 0, "no metrics: the run stopped before it had any"),
+    (["table", "scenario", "controller"], {"metrics": {}}, 0, "no metrics: the run stopped before it had any"),
+])
+def test_show_of_a_broken_summary_is_a_message(old_run, tmp_path, capsys, drop, change, code, words):
+    out = copy_of(old_run, tmp_path)
+    s = json.loads((out / "summary.json").read_text())
+    s = {k: v for k, v in s.items() if k not in drop} | change
+    (out / "summary.json").write_text(json.dumps(s))
+    got, text, err = run_cli(capsys, "show", str(out))
+    assert got == code and words in (err if code else text), (text, err)
+    assert "Traceback" not in err and "None" not in text
 
 
 def test_compare_where_every_controller_refuses_is_bad_input(tmp_path, capsys):

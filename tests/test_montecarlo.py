@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from scenarios.campaign import (
     CampaignError,
@@ -29,7 +31,10 @@ from scenarios.campaign.folder import max_relative_difference
 from scenarios.cli import main
 from scenarios.config import ConfigError, field_comments, load_toml, to_toml
 
-TINY = ["scenario.t_final=31.0", "scenario.control.period=0.05"]
+# n samples without a failure show a pass rate of at least 0.05^(1/n) (95 % lower bound): 22.4 % for 2, 47.3 % for 4.
+# The tiny campaigns require 20 %, which 2 passes do show, so exit code 0 still means the requirement was shown
+# (the default 99.9 % needs 2995 samples: test_a_campaign_too_small_to_show_its_requirement_exits_1).
+TINY = ["scenario.t_final=31.0", "scenario.control.period=0.05", "required_pass_rate=0.2"]
 PPTC = str(Path(sys.executable).with_name("pptc"))
 # run_attitude_batch places satellite k at x = 20 k m; MuJoCo's rounding then depends on the position
 # (1e-17 in one step), which the closed loop amplifies to ~1e-10 relative in the metrics. Position 0
@@ -108,8 +113,9 @@ def test_summary_has_pass_rates_percentiles_and_the_worst(reference):
     out, summary, rows = reference
     assert summary["status"] == "completed" and summary["done"] == 4
     assert summary["pass_rate"]["count"] == 4 and summary["pass_rate"]["rate"] == 1.0
-    assert 0.4 < summary["pass_rate"]["lower_95"] < 0.5  # Clopper–Pearson: 0.05^(1/4)
-    assert summary["pass_rate"]["met"]  # the rate (1.0) reaches required_pass_rate; the bound says how little 4 show
+    assert summary["pass_rate"]["lower_95"] == pytest.approx(0.05 ** (1 / 4), rel=1e-12)  # Clopper–Pearson, 4/4
+    assert summary["pass_rate"]["met"]  # 47.3 % >= the 20 % required of the tiny campaigns
+    assert summary["pass_rate"]["samples_needed"] == summary["pass_rate"]["samples_needed_without_failure"] == 2
     margins = {i: r["metrics"]["funnel_margin_min"] for i, r in rows.items()}
     m = summary["metrics"]["funnel_margin_min"]
     assert m["n"] == 4 and m["min"] == min(margins.values()) and m["p50"] == float(np.median(list(margins.values())))
@@ -390,3 +396,120 @@ def test_a_flight_grade_campaign_passes_every_sample(tmp_path):
     s = run_campaign("slew", c, tmp_path / "flight", batch=24)
     assert s["pass_rate"]["count"] == 24, s["failures"][:3]
     assert s["metrics"]["max_knowledge_error_after_T_deg"]["min"] > 0.0
+
+
+# ----------------------------------------------------------------------------------------- the requirement
+def zero_failure_oracle(required: float, confidence: float = 0.95) -> int:
+    """The smallest n with (1 − confidence)^(1/n) >= required, counted up one n at a time (the Clopper–Pearson lower
+    bound of n passes out of n: the Beta(n, 1) quantile, whose CDF is p^n)."""
+    n = 1
+    while (1.0 - confidence) ** (1.0 / n) < required:
+        n += 1
+    return n
+
+
+def test_twenty_of_twenty_do_not_show_99_9_percent():
+    from scipy.stats import beta
+
+    from scenarios.campaign.statistics import lower_bound, requirement, samples_needed
+
+    assert lower_bound(20, 20) == pytest.approx(0.05 ** (1 / 20), rel=1e-12) == pytest.approx(0.8609, abs=1e-4)
+    verdict = requirement({"count": 20, "of": 20, "required": 0.999}, done=20, samples=20)
+    assert not verdict["met"]  # the point rate is 100 %; 20 samples show only 86.09 %
+    assert verdict["samples_needed"] == verdict["samples_needed_without_failure"] == 2995 == zero_failure_oracle(0.999)
+    assert beta.ppf(0.05, 2995, 1) >= 0.999 > beta.ppf(0.05, 2994, 1)  # scipy's Clopper–Pearson as the oracle
+    assert requirement({"count": 2995, "of": 2995, "required": 0.999}, done=2995, samples=2995)["met"]
+    assert not requirement({"count": 2994, "of": 2994, "required": 0.999}, done=2994, samples=2994)["met"]
+    assert lower_bound(1000, 1000) == pytest.approx(0.9970, abs=1e-4)  # docs/montecarlo.md
+    assert requirement({"count": 3000, "of": 3000, "required": 0.999}, done=3000, samples=3000)["met"]  # README
+    # interrupted: not judged, whatever the counts
+    assert not requirement({"count": 2995, "of": 2995, "required": 0.999}, done=2995, samples=3000)["met"]
+    # 2 failures: every further sample passing, it takes this many in all (scipy's bound as the oracle)
+    n = samples_needed(0.999, failures=2)
+    assert beta.ppf(0.05, n - 2, 3) >= 0.999 > beta.ppf(0.05, n - 3, 3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(required=st.floats(0.0, 0.9999), failures=st.integers(0, 30))
+def test_samples_needed_is_the_least_count_that_shows_the_requirement(required, failures):
+    from scenarios.campaign.statistics import lower_bound, samples_needed
+
+    n = samples_needed(required, failures)
+    assert lower_bound(n - failures, n) >= required
+    assert n == max(failures, 1) or lower_bound(n - 1 - failures, n - 1) < required
+    if failures == 0 and required > 0.0:
+        assert n == zero_failure_oracle(required)
+
+
+def test_no_finite_campaign_shows_a_required_rate_of_one():
+    from scenarios.campaign.statistics import samples_needed
+
+    assert samples_needed(1.0) is None
+    with pytest.raises(ConfigError) as exc:
+        tiny(extra=["required_pass_rate=1.0"])
+    assert "required_pass_rate = 1.0 must be in [0, 1)" in str(exc.value)
+
+
+def test_a_campaign_too_small_to_show_its_requirement_exits_1(tmp_path, capsys):
+    out = tmp_path / "small"
+    args = [a for a in cli_args(out, samples=2) if a != "--quiet"]
+    args[args.index("required_pass_rate=0.2")] = "required_pass_rate=0.999"  # the built-in requirement
+    assert main(args) == 1
+    text = " ".join(capsys.readouterr().out.split())  # the words, however the lines are wrapped
+    s = json.loads((out / "summary.json").read_text())
+    assert s["pass_rate"]["count"] == 2 and not s["pass_rate"]["met"]  # every sample passed, and still not shown
+    assert s["pass_rate"]["samples_needed"] == 2995
+    assert "note: 2 samples cannot show required_pass_rate = 99.90 %" in text  # said before it ran
+    assert "requirement: NOT MET (2/2 passed; 95 % lower bound 22.36 % < required 99.90 %)" in text
+    assert "2995 samples without a failure would show it (--samples 2995 extends this campaign" in text
+
+
+def test_the_campaign_tables_have_units_and_aligned_columns(reference, capsys):
+    from tests.aligned import assert_aligned, table_block, units_of
+
+    out, summary, rows = reference
+    assert main(["show", str(out)]) == 0
+    text = capsys.readouterr().out
+    rates = table_block(text, "criterion", 6)
+    assert units_of(rates) == {"criterion": "", "passed": "[samples]", "of": "[samples]", "rate": "[%]",
+                               "lower 95 %": "[%]"}
+    cells = assert_aligned(rates)
+    assert cells[0] == ["pass", "4", "4", "100.00", "47.29"]
+    metrics = assert_aligned(table_block(text, "metric", 9))
+    margins = [r["metrics"]["funnel_margin_min"] for r in rows.values()]
+    assert metrics[0][:2] == ["funnel margin", "[-]"] and float(metrics[0][-1]) == pytest.approx(min(margins), 1e-3)
+    assert "requirement: MET (4/4 passed; 95 % lower bound 47.29 % >= required 20.00 %)" in text
+    assert "legend: " in text and "None" not in text and '{"' not in text
+    worst = summary["worst_recording"]["index"]
+    assert main(["show", str(out / "worst")]) == 0  # the worst sample, rerun alone
+    text = capsys.readouterr().out
+    assert f"sample {worst}: PASS" in text and "stored row matches" in text
+    row = assert_aligned(table_block(text, "sample", 1))[0]
+    assert row[0] == f"sample {worst}" and float(row[1]) == pytest.approx(
+        rows[worst]["metrics"]["pointing_error_at_T_deg"], rel=1e-3)
+    assert_aligned(table_block(text, "drawn parameter", len(rows[worst]["params"])))
+
+
+HOSTILE = st.one_of(st.none(), st.sampled_from([0.0, -0.0, 1e12, -1e12, 1e-300, 1e300, float("nan"), float("inf")]),
+                    st.floats(allow_nan=True, allow_infinity=True))
+
+
+@settings(max_examples=40, deadline=None)
+@given(values=st.lists(st.tuples(HOSTILE, HOSTILE, st.booleans()), min_size=1, max_size=5))
+def test_hostile_metrics_keep_the_campaign_tables_aligned(values):
+    from scenarios.campaign import summarize, summary_table
+    from tests.aligned import assert_aligned, table_block
+
+    campaign = tiny(samples=len(values))
+    rows = {i: {"index": i, "pass": ok, "status": "completed" if ok else "target_missed", "message": "m",
+                "criteria": {c: ok for c in ("funnel_kept", "funnel_margin", "precision_at_T", "precision_after_T",
+                                             "torque_unsaturated")},
+                "params": {"hub_Jxx_kgm2": 900.0}, "metrics": {"funnel_margin_min": a, "torque_total_variation": b,
+                                                               "sim_time_s": 31.0},
+                "timing": {"batch_size": 1, "batch_wall_s": 0.1}} for i, (a, b, ok) in enumerate(values)}
+    text = summary_table(summarize(campaign, rows, {"samples": len(values)}))
+    assert_aligned(table_block(text, "criterion", 6))
+    shown = sum(1 for k in ("funnel_margin_min", "torque_total_variation")
+                if any(isinstance(v[0 if k == "funnel_margin_min" else 1], float) for v in values))
+    if shown:
+        assert_aligned(table_block(text, "metric", shown))
