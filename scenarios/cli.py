@@ -166,6 +166,7 @@ def cmd_compare(args) -> int:
     if not args.quiet:
         print(table)
         print(f"comparison: {folder_out / 'comparison.json'}")
+        print(f"run folders: {', '.join(str(folder_out / k) for k in rows)}")
     if Status.INTERRUPTED in statuses.values():
         return EXIT_INTERRUPTED
     return EXIT_OK if all(Status(st).finished for k, st in statuses.items() if k not in refused) else EXIT_FAILED

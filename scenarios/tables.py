@@ -27,22 +27,24 @@ class Column:
     fmt: str = ""
 
 
-def cell(value: object, fmt: str = "") -> str:
-    """A value as a table cell: numbers in ``fmt``, ``-`` for None, ``yes``/``no`` for booleans, other values as
-    their text on one line (cut to :data:`MAX_TEXT` characters)."""
+def cell(value: object, fmt: str = "", cut: bool = True) -> str:
+    """A value as a table cell: floats in ``fmt`` (no sign on a zero), integers exactly, ``-`` for None,
+    ``yes``/``no`` for booleans, other values as their text on one line (cut to :data:`MAX_TEXT` characters unless
+    ``cut`` is False: a row's label is never cut)."""
     if value is None:
         return "-"
     if isinstance(value, bool):
         return "yes" if value else "no"
-    if isinstance(value, int | float) and fmt:
-        v = float(value)
-        if not math.isfinite(v):
-            return str(v)  # nan, inf, -inf
-        if fmt.endswith("f") and abs(v) >= 1e5:
-            return format(v, ".3e")  # keeps a column of seconds narrow whatever one value does
-        return format(v, fmt)
+    if isinstance(value, int) and fmt:
+        return str(value)  # a count or a seed: every digit
+    if isinstance(value, float) and fmt:
+        if not math.isfinite(value):
+            return str(value)  # nan, inf, -inf
+        if fmt.endswith("f") and abs(value) >= 1e5:
+            return format(value, ".3e")  # keeps a column of seconds narrow whatever one value does
+        return format(value + 0.0, fmt)  # -0.0 + 0.0 is 0.0
     text = " ".join(str(value).split())
-    return text if len(text) <= MAX_TEXT else text[:MAX_TEXT - 1] + "…"
+    return text if len(text) <= MAX_TEXT or not cut else text[:MAX_TEXT - 1] + "…"
 
 
 def render(columns: list[Column], rows: list[list[object]], legend: str = "", notes: list[str] | tuple = ()) -> str:
@@ -52,7 +54,7 @@ def render(columns: list[Column], rows: list[list[object]], legend: str = "", no
     The first column is left-aligned (the row's label), the others right-aligned; every line of the table
     proper has the same length, so every column sits at the same character positions on every line.
     """
-    cells = [[cell(v, c.fmt) for v, c in zip(row, columns, strict=True)] for row in rows]
+    cells = [[cell(v, c.fmt, cut=i > 0) for i, (v, c) in enumerate(zip(row, columns, strict=True))] for row in rows]
     names = [c.name for c in columns]
     units = [f"[{c.unit}]" if c.unit else "" for c in columns]
     widths = [max(len(x) for x in col) for col in zip(names, units, *cells, strict=True)]
