@@ -254,7 +254,10 @@ def cmd_show(args) -> int:
     except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
         raise FolderError(f"cannot read {file}: not a complete pptc {kind} summary ({type(exc).__name__}: {exc})") \
             from None
-    print(text)
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:  # the reader stopped reading (`pptc show DIR | head`): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # Python's flush at exit would fail again
     return EXIT_OK
 
 
