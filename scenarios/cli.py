@@ -29,7 +29,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 CONFIG_DIR = Path(__file__).parent / "configs"
 DEFAULT_BATCH = 50  # the campaign's default --batch (scenarios.campaign.batch.DEFAULT_BATCH; a test checks they agree)
 # the built-in campaign's samples and required_pass_rate, for its help text (a test checks them against the config)
-DEFAULT_SAMPLES, DEFAULT_REQUIRED = 1000, 0.999
+DEFAULT_SAMPLES, DEFAULT_REQUIRED = 3000, 0.999
 
 
 def _display() -> bool:

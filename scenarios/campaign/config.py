@@ -149,7 +149,7 @@ PASS_CRITERIA: dict[str, str] = {
 class MonteCarloConfig:
     """A Monte Carlo campaign: the base scenario (nominal spacecraft) and what is dispersed in the truth."""
 
-    samples: int = 1000  # number of samples, indices 0 .. samples − 1 (--samples overrides)
+    samples: int = 3000  # indices 0 .. samples − 1 (--samples overrides); 2995 with no failure show 99.9 %
     seed: int = 0  # campaign seed S: sample i draws from SeedSequence(S, spawn_key=(i, group)) (--seed overrides)
     pass_criteria: tuple[str, ...] = ("funnel_kept", "precision_after_T")  # all must hold for a sample to pass
     required_pass_rate: float = 0.999  # exit code 0 needs the pass rate's one-sided 95 % lower bound >= this
