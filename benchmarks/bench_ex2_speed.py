@@ -12,8 +12,9 @@
     (wall clock of the whole process: interpreter start, imports, loading the compiled code from
     numba's disk cache, the run, the output signals); this is what every run after the first costs;
   - **in process**: the same call repeated in this process (nothing left to load);
-  - **whole command**: ``pptc run paper-ex2 --controller proposed --out DIR`` in a new process (the
-    run plus imports, metrics, the files and the Rerun recording it writes);
+  - **whole command**: ``pptc run paper-ex2 --controller proposed --out DIR --no-record`` in a new
+    process (the run plus imports, metrics and the files it writes), and the same with the Rerun
+    recording;
   - **cold cache**: a new process with an empty ``NUMBA_CACHE_DIR``, so everything is compiled (the
     one-off cost of the first run after installing or editing pptc).
 * reference: :func:`pptc.simulate` with DOP853 at rtol 1e-10, atol 1e-12.
@@ -149,13 +150,15 @@ def fresh_process(env_extra: dict | None = None) -> dict:
     return {"wall": wall, "import": float(t_import), "simulate": float(t_sim), "n_rhs": int(n_rhs)}
 
 
-def whole_command() -> dict:
-    """Wall clock of ``pptc run paper-ex2 --controller proposed --out DIR``: the run plus everything around
-    it (imports including Rerun's, metrics, table, summary.json, timeseries.npz, the .rrd recording)."""
+def whole_command(record: bool) -> dict:
+    """Wall clock of ``pptc run paper-ex2 --controller proposed --out DIR [--no-record]``: the run plus
+    everything around it (imports, metrics, table, summary.json, timeseries.npz; with ``record`` Rerun's
+    import and the .rrd recording)."""
     with tempfile.TemporaryDirectory() as out:
         wall0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "scenarios", "run", "paper-ex2", "--controller", "proposed",
-                        "--out", out], check=True, capture_output=True, cwd=Path(__file__).resolve().parents[1])
+                        "--out", out, *([] if record else ["--no-record"])], check=True, capture_output=True,
+                       cwd=Path(__file__).resolve().parents[1])
         return {"wall": time.perf_counter() - wall0}
 
 
@@ -250,9 +253,12 @@ def main(argv=None) -> int:
     best_in = min(inproc, key=lambda r: r["wall"])
     print(f"fast path, in process: best {best_in['wall']:.3f} s of {len(inproc)} ({best_in['n_rhs']} right-hand sides,"
           f" engine {best_in['engine']})")
-    command = min((whole_command() for _ in range(repeat)), key=lambda r: r["wall"])
+    bare = min((whole_command(False) for _ in range(repeat)), key=lambda r: r["wall"])
+    print(f"whole command `pptc run paper-ex2 --controller proposed --out DIR --no-record`: best {bare['wall']:.2f} s"
+          f" of {repeat} (imports, run, metrics, files)")
+    command = min((whole_command(True) for _ in range(repeat)), key=lambda r: r["wall"])
     print(f"whole command `pptc run paper-ex2 --controller proposed --out DIR`: best {command['wall']:.2f} s"
-          f" of {repeat} (run, metrics, files, recording)")
+          f" of {repeat} (imports, run, metrics, files, recording)")
     with tempfile.TemporaryDirectory() as cache:
         cold = fresh_process({"NUMBA_CACHE_DIR": cache})
     print(f"fast path, cold cache (everything compiled): {cold['wall']:.2f} s in all"
@@ -273,6 +279,9 @@ def main(argv=None) -> int:
           f" {slow['wall']:.2f} s / {best_sim:.2f} s = {slow['wall'] / best_sim:.1f}x")
     print(f"speed ratio straightforward / fast, in process:    {slow['wall']:.2f} s / {best_in['wall']:.3f} s"
           f" = {slow['wall'] / best_in['wall']:.1f}x")
+    print(f"speed ratio straightforward / whole command, no recording: {slow['wall']:.2f} s / {bare['wall']:.2f} s"
+          f" = {slow['wall'] / bare['wall']:.1f}x  (the command's imports and files counted, the straightforward"
+          " solve's imports not)")
     print(f"speed ratio straightforward / whole command:      {slow['wall']:.2f} s / {command['wall']:.2f} s"
           f" = {slow['wall'] / command['wall']:.1f}x  (the command also writes files and a recording)")
     print(f"speed ratio straightforward / fast, cold cache:    {slow['wall']:.2f} s / {cold['wall']:.2f} s"
