@@ -11,6 +11,9 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test,dev,dask]"
+	# byte-compile the project once (pip does it for the packages it installs, not for an editable project;
+	# where PYTHONDONTWRITEBYTECODE is set Python would otherwise recompile every module in every process)
+	$(BIN)/python -m compileall -q pptc sat_model scenarios
 	touch $(STAMP)
 
 run: $(STAMP)

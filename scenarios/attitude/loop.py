@@ -156,7 +156,7 @@ def _sense(k, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, meas, P, W):
                sens_s, meas[0], meas[1], meas[2], meas[3], meas[4], meas[5])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, first, P, W, n_sig):
     """Limits and wheels (command_into, when ``first``), then the inputs of the physics step at t_phys; a stopped
     satellite, or a non-finite command, gets zero torque."""
@@ -240,7 +240,7 @@ def _ratio(s, rho):
     return ratio, worst
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _watch(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_info, shared, truth, sig_log, P, W,
            n_sig):
     """True and navigated attitude errors, funnel ratios, metrics, stop rules and the log row of every satellite;
