@@ -156,8 +156,7 @@ def _sense(k, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, meas, P, W):
                sens_s, meas[0], meas[1], meas[2], meas[3], meas[4], meas[5])
 
 
-@njit(cache=True, error_model="numpy")
-def _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, first, P, W, n_sig):
+def _actuate_t(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, first, P, W, n_sig):
     """Limits and wheels (command_into, when ``first``), then the inputs of the physics step at t_phys; a stopped
     satellite, or a non-finite command, gets zero torque."""
     n = sat_i.shape[0]
@@ -178,11 +177,20 @@ def _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, f
         applied_torque_into(tau_cmd, G, u_applied, tau_applied)
 
 
-@njit(cache=True, error_model="numpy")
-def apply_step(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, P, W, n_sig):
+# _actuate, apply_step and _watch are compiled once and called, not inlined into every controller's command
+# step; as instances of pptc's templates their disk cache is keyed on every file they inline (numba's own
+# key is this file only, which would let an edit of sat_model.actuators or metrics.py run stale code)
+_SOURCES = sources_stamp(pptc, sat_model, scenarios.attitude)  # every file whose kernels the loop inlines
+_actuate = instantiate(_actuate_t, sources=_SOURCES)
+
+
+def _apply_step_t(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, P, W, n_sig):
     """The inputs of one physics step within a period: the command held, the wheels' speed limits and the
     disturbance at this step."""
     _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, False, P, W, n_sig)
+
+
+apply_step = instantiate(_apply_step_t, sources=_SOURCES)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -240,8 +248,7 @@ def _ratio(s, rho):
     return ratio, worst
 
 
-@njit(cache=True, error_model="numpy")
-def _watch(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_info, shared, truth, sig_log, P, W,
+def _watch_t(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_info, shared, truth, sig_log, P, W,
            n_sig):
     """True and navigated attitude errors, funnel ratios, metrics, stop rules and the log row of every satellite;
     returns how many satellites stopped at this step. The funnel the stop rule watches is the controller's: the
@@ -289,6 +296,9 @@ def _watch(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_info
             for i in range(n_sig):
                 sig_log[k, j, i] = sig[j, i]
     return stopped
+
+
+_watch = instantiate(_watch_t, sources=_SOURCES)
 
 
 # ----------------------------------------------------------------------------------------- the composed loop
@@ -357,9 +367,6 @@ def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl,
             yield n_sub
             for _ in range(n_sub):
                 t_phys += h
-
-
-_SOURCES = sources_stamp(pptc, sat_model, scenarios.attitude)  # every file whose kernels the loop inlines
 
 
 def compose(navigation_kernel, guidance_kernel, controller_kernel):
