@@ -24,7 +24,9 @@ def _stats(values: list) -> dict:
     out: dict[str, Any] = {"n": int(nums.size), "null": len(values) - int(nums.size)}
     if nums.size:
         out.update(mean=float(nums.mean()), min=float(nums.min()), max=float(nums.max()))
-        for p, v in zip(PERCENTILES, np.percentile(nums, PERCENTILES), strict=True):
+        with np.errstate(invalid="ignore"):  # ±inf among the values: a percentile between them is nan, said as nan
+            pct = np.percentile(nums, PERCENTILES)
+        for p, v in zip(PERCENTILES, pct, strict=True):
             out[f"p{p}"] = float(v)
     return out
 
