@@ -113,3 +113,18 @@ def test_no_function_needs_more_than_a_screen():
                 if n > SCREEN:
                     long.append(f"{m}.{node.name}: {n} lines")
     assert not long, long
+
+
+def test_a_paper_run_without_recording_imports_no_rerun_mujoco_or_scipy_integrate(tmp_path):
+    """What a command does not use, it does not import (start-up time): rerun only to record, MuJoCo only for
+    the spacecraft, scipy.integrate only for scipy's solvers (the compiled RK45 has the tableau written out)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from scenarios.cli import main; "
+            f"code = main(['run', 'paper-ex2', '--controller', 'proposed', '--no-record', '--quiet', "
+            f"'--set', 't_final=1.0', '--out', {str(tmp_path / 'run')!r}]); "
+            "print(code, *(m for m in ('rerun', 'mujoco', 'scipy.integrate') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert out.stdout.split() == ["0"], (out.stdout, out.stderr[-2000:])
