@@ -115,8 +115,9 @@ def _simulate(scenario: Scenario, cfg, ctx: RunContext, summary: dict) -> RunOut
 
 
 def _sim_time(series: dict) -> float | None:
-    t = series.get("t")
-    return float(t[-1]) if t is not None and len(t) else None
+    """The simulated time: the last sample of ``t``, or of the longest case's ``CASE/t`` (the paper examples)."""
+    ends = [float(v[-1]) for k, v in series.items() if (k == "t" or k.endswith("/t")) and len(v)]
+    return max(ends) if ends else None
 
 
 def _record(scenario: Scenario, result: RunOutput, folder: Path, label: str, seed: int, spawn: bool,

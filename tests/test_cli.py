@@ -89,6 +89,7 @@ def test_run_writes_a_complete_folder(ex1_folder):
     assert "Example 1" in p.stdout and "status: completed" in p.stdout
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == "paper-ex1" and summary["status"] == "completed"
+    assert summary["sim_time_s"] == 10.0  # the cases' time series are "20/t", "100/t"
     assert summary["parameters"]["sigma_bars"] == [20.0, 100.0]
     m = summary["metrics"]
     assert set(m["20"]) >= {"x_T", "max_ratio", "x_10", "u_0", "u_max", "energy", "theta_final"}
