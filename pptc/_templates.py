@@ -88,16 +88,24 @@ def _kernel_sources_stamp() -> str:
 _KERNEL_SOURCES = _kernel_sources_stamp()
 
 
+def _uses_numba(path: str) -> bool:
+    """Whether a source file mentions numba: only such a file can hold code a compiled function inlines."""
+    with open(path, "rb") as f:
+        return b"numba" in f.read()
+
+
 def sources_stamp(*modules) -> str:
-    """Size and time stamp of every ``.py`` file of these packages or modules (for :func:`instantiate`)."""
+    """Size and time stamp of every ``.py`` file of these packages or modules that uses numba (for
+    :func:`instantiate`; a file without compiled code, a table's layout say, cannot change compiled code)."""
     parts = []
     for mod in modules:
         path = getattr(mod, "__file__", None) or str(mod)
         if os.path.basename(path) == "__init__.py":
             folder = os.path.dirname(path)
-            parts += [_stamp(os.path.join(folder, f)) for f in sorted(os.listdir(folder)) if f.endswith(".py")]
+            paths = [os.path.join(folder, f) for f in sorted(os.listdir(folder)) if f.endswith(".py")]
         else:
-            parts.append(_stamp(path))
+            paths = [path]
+        parts += [_stamp(p) for p in paths if _uses_numba(p)]
     return ",".join(parts)
 
 

@@ -202,7 +202,7 @@ def _comparison_table(scenario: Scenario, rows: dict, refused: dict, statuses: d
 
 def attitude_comparison(rows: dict, refused: dict, statuses: dict) -> str:
     """The attitude compare table (also rebuilt by ``pptc show`` from comparison.json)."""
-    from scenarios.attitude.metrics import attitude_table
+    from scenarios.attitude.table import attitude_table
 
     def has_metrics(m) -> bool:
         return isinstance(m, dict) and "pointing_error_at_T_deg" in m
@@ -290,7 +290,7 @@ def _show_run(s: dict, path: Path) -> str:
         lines.append("   ".join(times))
     m = s.get("metrics")
     if isinstance(m, dict) and "pointing_error_at_T_deg" in m:  # an attitude run: its table rebuilt
-        from scenarios.attitude.metrics import attitude_table
+        from scenarios.attitude.table import attitude_table
 
         lines.append(attitude_table({str(s.get("controller") or s["scenario"]): m}))
     elif isinstance(s.get("table"), str) and s["table"]:

@@ -345,3 +345,18 @@ def test_evaluate_accepts_a_read_only_state_and_divides_like_numpy():
     assert not np.isfinite(sig.u[0]) and np.isfinite(sig.u[1])
     with pytest.raises(ValueError, match=r"chain states must have shape \(n_chains, order\) = \(2, 2\)"):
         two.evaluate(0.0, st2, np.zeros((2, 3)))
+
+
+def test_the_sources_stamp_follows_the_files_with_compiled_code_only(tmp_path):
+    """An edit of a file with numba code changes the stamp (the loop compiles anew); an edit of a file
+    without any (a table's layout) does not."""
+    import os
+
+    (tmp_path / "__init__.py").write_text("")
+    (tmp_path / "kernels.py").write_text("from numba import njit\n")
+    (tmp_path / "table.py").write_text("COLUMNS = ()\n")
+    a = _templates.sources_stamp(str(tmp_path / "__init__.py"))
+    os.utime(tmp_path / "table.py", ns=(1, 10**18))
+    assert _templates.sources_stamp(str(tmp_path / "__init__.py")) == a
+    os.utime(tmp_path / "kernels.py", ns=(1, 10**18))
+    assert _templates.sources_stamp(str(tmp_path / "__init__.py")) != a

@@ -30,8 +30,9 @@ from scenarios.attitude.chains import AttitudeChain
 from scenarios.attitude.control import AttitudeController, DSCAttitude, MRPFeedback, PPTCAttitude
 from scenarios.attitude.guidance import GroundScan, Guidance, SmoothEigenaxisSlew, StepReference
 from scenarios.attitude.loop import SHARED_COLUMNS, AttitudeLoop, AttitudeResult, truth_layout
-from scenarios.attitude.metrics import MetricsSetup, attitude_table
+from scenarios.attitude.metrics import MetricsSetup
 from scenarios.attitude.navigation import MEKF, IdealNavigation, RawSensors, farrenkopf
+from scenarios.attitude.table import attitude_table
 from scenarios.config import ConfigError
 from scenarios.registry import RunContext, RunOutput, Scenario
 from scenarios.resources import check_memory

@@ -274,7 +274,7 @@ def _failures(failures: list[dict]) -> list[str]:
 def sample_table(row: dict, label: str = "sample") -> str:
     """One sample (``--only``, ``pptc show`` of a sample's or the worst sample's folder): its verdict, its attitude
     table, its drawn parameters."""
-    from scenarios.attitude.metrics import attitude_table
+    from scenarios.attitude.table import attitude_table
 
     criteria = ", ".join(f"{c} {'yes' if ok else 'no'}" for c, ok in row["criteria"].items())
     lines = [f"{label} {row['index']}: {'PASS' if row['pass'] else 'FAIL'}   status: {row['status']} "
