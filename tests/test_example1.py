@@ -156,9 +156,9 @@ def test_table_and_claims_text(ex1):
     assert ex1.metrics["20"]["paper_energy"] == 1066.0
     lines = ex1.table.splitlines()
     head = next(k for k, line in enumerate(lines) if line.startswith("sigma_bar"))
-    widths = {len(line) for line in lines[head:head + 1 + len(SIGMA_BARS)]}
-    assert len(widths) == 1  # the header and every row end at the same column
-    assert "paper Table 1" in lines[head] and "[s]" in lines[head] and "1066" in lines[head + 1]
+    widths = {len(line) for line in lines[head:head + 2 + len(SIGMA_BARS)]}
+    assert len(widths) == 1  # the header, the units and every row end at the same column
+    assert "paper Table 1" in lines[head] and "[s]" in lines[head + 1] and "1066" in lines[head + 2]
     c = ex1.claims.splitlines()
     numbered = [line for line in c if line.startswith("(")]
     assert [line[:4] for line in numbered] == [f"({k}) " for k in range(1, 7)]

@@ -2,7 +2,7 @@
 
 import pytest
 
-from scenarios.paper.report import AGREE_TOL, Claim, format_table, ratio_range, relation, render_claims, trend
+from scenarios.paper.report import AGREE_TOL, Claim, ratio_range, relation, render_claims, trend
 
 
 @pytest.mark.parametrize(("ratio", "word"), [(1.0, "agrees"), (1.09, "agrees"), (0.91, "agrees"), (1.11, "larger"),
@@ -30,10 +30,21 @@ def test_trend_follows_the_windows():
     assert verdict == "NOT reproduced" and f"{0.56 / 0.5:.3g} times the first" in phrase
 
 
-def test_table_columns_fit_large_values():
-    lines = format_table(["name", "x"], [["a", "1.0"], ["bb", "793593.00"], ["c", "-"]])
-    assert len({len(line) for line in lines}) == 1  # every line ends at the same column
-    assert lines[1].endswith("     1.0") and lines[2] == "bb    793593.00"  # "name" sets the first width
+def test_paper_tables_keep_their_columns_aligned_with_large_and_missing_values():
+    from scenarios.paper.ex1 import Example1Config, _ex1_table
+    from scenarios.paper.ex2 import Example2Config, comparison_table
+    from tests.aligned import assert_aligned, table_block
+
+    m1 = {"x_T": None, "max_ratio": 0.667, "x_10": 9.4e-4, "u_0": -3.5, "u_max": 1e12, "energy": 793592.8,
+          "theta_final": float("nan")}
+    text = _ex1_table({"20": m1, "100": dict(m1, x_T=3.4e-3)}, Example1Config())
+    rows = assert_aligned(table_block(text, "sigma_bar", 2))
+    assert rows[0][1] == "-" and rows[0][7] == "1066" and rows[1][7] == "1422"
+    m2 = {"e_T": -3.5e-4, "max_ratio": 4.68, "max_e_after_T": None, "max_e_15_20": 7.5e-5, "max_w1_15_20": 0.557,
+          "u_0": 24898.5574, "u_max": 24898.557, "energy": 793592.8, "status": "funnel_breached"}
+    text = comparison_table({"proposed": m2, "ablation-constant-rate": m2}, Example2Config())
+    assert_aligned(table_block(text, "controller", 2))
+    assert "[s]" in text.splitlines()[2]  # the units row: int u^2 dt in s
 
 
 def test_claims_are_numbered_one_per_wrapped_line():

@@ -20,9 +20,10 @@ import numpy as np
 import pptc
 from pptc import Status
 from scenarios.config import ConfigError
-from scenarios.paper.report import Claim, dash, format_table, ratio_range, relation, render_claims, wrap
+from scenarios.paper.report import Claim, ratio_range, relation, render_claims
 from scenarios.registry import RunContext, RunOutput, Scenario
 from scenarios.resources import check_memory
+from scenarios.tables import Column, render
 
 __all__ = ["EX1", "Example1Config", "Example1Plant", "SolverConfig", "example1_controller", "run_example1"]
 
@@ -202,20 +203,17 @@ def first_failure(statuses: list[tuple]) -> Status:
 
 def _ex1_table(metrics: dict, cfg: Example1Config) -> str:
     h = f"{cfg.t_final:g} s"
-    headers = ["sigma_bar", "x(T)", "max|x|/rho", f"x({h})", "u(0)", "max|u|", "int u^2 dt [s]",
-               "paper Table 1", f"theta_hat({h})"]
-    rows = []
-    for sb in cfg.sigma_bars:
-        m = metrics.get(f"{sb:g}")
-        if m is None:
-            continue
-        rows.append([f"{sb:g}", dash(m["x_T"], ".4e"), f"{m['max_ratio']:.4f}", dash(m["x_10"], ".4e"),
-                     f"{m['u_0']:.4f}", f"{m['u_max']:.3f}", dash(m["energy"], ".2f"),
-                     dash(PAPER_TABLE1_ENERGY.get(sb), ".0f"), f"{m['theta_final']:.3e}"])
-    legend = (f"x and u are dimensionless (the paper gives no units), so int u^2 dt is in s; rho: the funnel"
-              f" rho(t) of eq:mu; int u^2 dt over [0, {h}]; paper Table 1: the paper's energy (its definition"
-              f" and horizon unstated); theta_hat: the estimate of eq:theta1; '-': not reached by the run.")
-    return "\n".join([f"Example 1 (T = {cfg.T:g} s, horizon {h})", *format_table(headers, rows), wrap(legend)])
+    columns = [Column("sigma_bar", "-"), Column("x(T)", "-", ".4e"), Column("max|x|/rho", "-", ".4f"),
+               Column(f"x({h})", "-", ".4e"), Column("u(0)", "-", ".4f"), Column("max|u|", "-", ".3f"),
+               Column("int u^2 dt", "s", ".2f"), Column("paper Table 1", "?", ".0f"),
+               Column(f"theta_hat({h})", "-", ".3e")]
+    rows = [[f"{sb:g}", m["x_T"], m["max_ratio"], m["x_10"], m["u_0"], m["u_max"], m["energy"],
+             PAPER_TABLE1_ENERGY.get(sb), m["theta_final"]]
+            for sb in cfg.sigma_bars if (m := metrics.get(f"{sb:g}")) is not None]
+    legend = (f"x and u are dimensionless (the paper gives no units: [-]), so int u^2 dt is in s · rho: the funnel"
+              f" rho(t) of eq:mu · int u^2 dt over [0, {h}] · paper Table 1: the paper's energy (its definition,"
+              f" horizon and unit unstated: [?]) · theta_hat: the estimate of eq:theta1 · -: not reached by the run")
+    return f"Example 1 (T = {cfg.T:g} s, horizon {h})\n" + render(columns, rows, legend)
 
 
 def _ex1_claims(metrics: dict, cfg: Example1Config) -> list[Claim]:

@@ -39,8 +39,9 @@ from pptc import Status
 from pptc.baselines import AdaptiveDSC, DSCDesign
 from scenarios.config import ConfigError
 from scenarios.paper.ex1 import SolverConfig, check_output_size, first_failure, output_grid
-from scenarios.paper.report import Claim, dash, format_table, relation, render_claims, trend, wrap
+from scenarios.paper.report import Claim, relation, render_claims, trend, wrap
 from scenarios.registry import RunContext, RunOutput, Scenario
+from scenarios.tables import Column, render
 
 __all__ = [
     "CONTROLLERS",
@@ -434,20 +435,21 @@ def run_example2(cfg: Example2Config, ctx: RunContext) -> RunOutput:
 
 def comparison_table(metrics: dict, cfg: Example2Config) -> str:
     """The comparison table, one row per controller that ran; columns as wide as their values."""
-    headers = ["controller", "e(T)", "max|e|/rho", "max|e|, t>=T", "max|e|, 15-20 s", "max|w1|, 15-20 s",
-               "|u(0)|", "max|u|", "int u^2 dt [s]", "status"]
-    rows = [[name, dash(m["e_T"], ".3e"), f"{m['max_ratio']:.4f}", dash(m["max_e_after_T"], ".3e"),
-             dash(m["max_e_15_20"], ".3e"), dash(m["max_w1_15_20"], ".3e"), f"{m['u_0']:.4f}", f"{m['u_max']:.3f}",
-             dash(m["energy"], ".2f"), str(m["status"])]
+    columns = [Column("controller"), Column("e(T)", "-", ".3e"), Column("max|e|/rho", "-", ".4f"),
+               Column("max|e|, t>=T", "-", ".3e"), Column("max|e|, 15-20 s", "-", ".3e"),
+               Column("max|w1|, 15-20 s", "-", ".3e"), Column("|u(0)|", "-", ".4f"), Column("max|u|", "-", ".3f"),
+               Column("int u^2 dt", "s", ".2f"), Column("status")]
+    rows = [[name, m["e_T"], m["max_ratio"], m["max_e_after_T"], m["max_e_15_20"], m["max_w1_15_20"], m["u_0"],
+             m["u_max"], m["energy"], str(m["status"])]
             for name in CONTROLLERS if (m := metrics.get(name)) is not None]
-    legend = ("e = x1 - y_d, the tracking error; w1 = alpha1^c - alpha1, the filter error (eq:w); states, e, w1"
-              " and u are dimensionless (the paper gives no units), so int u^2 dt is in s; max|e|/rho: against"
-              " each controller's own funnel (dsc has none: the paper's rho(t), for reference only); t>=T and"
-              f" 15-20 s: the windows of the max (s); |u(0)|, max|u|, int u^2 dt over [0, {cfg.t_final:g} s];"
-              " '-': not reached by the run.")
+    legend = ("e = x1 - y_d, the tracking error · w1 = alpha1^c - alpha1, the filter error (eq:w) · states, e, w1"
+              " and u are dimensionless (the paper gives no units: [-]), so int u^2 dt is in s · max|e|/rho: against"
+              " each controller's own funnel (dsc has none: the paper's rho(t), for reference only) · t>=T and"
+              f" 15-20 s: the windows of the max · |u(0)|, max|u|, int u^2 dt over [0, {cfg.t_final:g} s]"
+              " · -: not reached by the run")
     title = (f"Example 2 (T = {cfg.T:g} s, horizon {cfg.t_final:g} s, rho_T = {cfg.rho_T:g}; solver"
              f" {cfg.solver.method} rtol={cfg.solver.rtol:g})")
-    return "\n".join([title, *format_table(headers, rows), wrap(legend)])
+    return title + "\n" + render(columns, rows, legend)
 
 
 def _yes(flag: bool) -> str:

@@ -1,4 +1,4 @@
-r"""What the paper scenarios print: tables whose columns fit their values, and the claims, one per line.
+r"""What the paper scenarios print: the claims, one per line (their tables are :func:`scenarios.tables.render`'s).
 
 A claim is what the paper states, what this run shows (with its numbers) and a verdict chosen from the
 numbers (:data:`VERDICTS`); every comparison word ("agrees", "larger", "smaller", "shrinks") is chosen
@@ -15,8 +15,6 @@ __all__ = [
     "AGREE_TOL",
     "VERDICTS",
     "Claim",
-    "dash",
-    "format_table",
     "ratio_range",
     "relation",
     "render_claims",
@@ -94,22 +92,3 @@ def trend(values: list[float], labels: list[str]) -> tuple[str, str]:
         return (f"it is {1 / ratio:.3g} times smaller in the last window than in the first, but not window by"
                 f" window (it rises in {', '.join(rises)})"), "partly"
     return f"it does not shrink: the last window is {ratio:.3g} times the first", "NOT reproduced"
-
-
-def dash(v, fmt: str) -> str:
-    """A table cell: the number formatted, or '-' where the run has none."""
-    return "-" if v is None else format(v, fmt)
-
-
-def format_table(headers: list[str], rows: list[list[str]], left: int = 1) -> list[str]:
-    """Lines of a table of formatted cells; each column as wide as its widest cell or header.
-
-    The first ``left`` columns are left-aligned (names), the others right-aligned (numbers).
-    """
-    widths = [max([len(h), *(len(r[j]) for r in rows)]) for j, h in enumerate(headers)]
-
-    def line(cells):
-        return "  ".join(c.ljust(w) if j < left else c.rjust(w)
-                         for j, (c, w) in enumerate(zip(cells, widths, strict=True))).rstrip()
-
-    return [line(headers), *(line(r) for r in rows)]
