@@ -21,6 +21,7 @@ from sat_model.params import (
     SatelliteParams,
     Sensors,
     StarTracker,
+    TorquePulse,
     load_satellite_params,
 )
 from sat_model.satellite import Satellite, SatelliteBatch, SensorReadings, SimulationDiverged
@@ -41,6 +42,7 @@ __all__ = [
     "Sensors",
     "SimulationDiverged",
     "StarTracker",
+    "TorquePulse",
     "build_mjcf",
     "load_satellite_params",
     "write_mjcf",

@@ -39,6 +39,7 @@ __all__ = [
     "SatelliteParams",
     "Sensors",
     "StarTracker",
+    "TorquePulse",
     "load_satellite_params",
 ]
 
@@ -418,33 +419,72 @@ class Sensors:
 
 
 @dataclass(frozen=True)
-class Disturbance:
-    """Body-frame disturbance torque ``constant_B + amplitude_B ⊙ sin(frequency t + phase)`` (N m).
+class TorquePulse:
+    """A body-frame torque ``torque_B`` (N m) applied over [start, start + duration) s, as a thruster misfire
+    gives: on at ``start``, off at ``start + duration``."""
 
-    ``frequency`` is in rad/s and ``phase`` in rad, per body axis. The simulator holds the torque
-    constant over each physics step at its value at the step's midpoint.
+    torque_B: Vec3
+    start: float  # s, >= 0
+    duration: float  # s, > 0
+
+    def __post_init__(self) -> None:
+        _set(self, "torque_B", v.vector("pulse.torque_B", self.torque_B))
+        _set(self, "start", v.nonnegative("pulse.start", self.start))
+        _set(self, "duration", v.positive("pulse.duration", self.duration))
+        if not math.isfinite(self.start + self.duration):
+            raise ValueError(f"pulse.start + pulse.duration must be finite, got {self.start!r} + {self.duration!r}")
+
+    @property
+    def end(self) -> float:
+        """``start + duration``, s: the pulse is on for start <= t < end."""
+        return self.start + self.duration
+
+    def active(self, t: float) -> bool:
+        """Whether the pulse is on at time ``t`` (s)."""
+        return self.start <= t < self.end
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Body-frame disturbance torque ``constant_B + amplitude_B ⊙ sin(frequency t + phase)`` plus the torque
+    ``torque_B`` of every pulse on at t (``start <= t < start + duration``), N m.
+
+    ``frequency`` is in rad/s and ``phase`` in rad, per body axis; ``pulses`` is a tuple of
+    :class:`TorquePulse` (default none; pulses may overlap, their torques add). The simulator holds the
+    torque constant over each physics step at its value at the step's midpoint.
     """
 
     constant_B: Vec3 = (0.0, 0.0, 0.0)
     amplitude_B: Vec3 = (0.0, 0.0, 0.0)
     frequency: float = 0.0
     phase: Vec3 = (0.0, 0.0, 0.0)
+    pulses: tuple[TorquePulse, ...] = ()
 
     def __post_init__(self) -> None:
         _set(self, "constant_B", v.vector("disturbance.constant_B", self.constant_B))
         _set(self, "amplitude_B", v.vector("disturbance.amplitude_B", self.amplitude_B))
         _set(self, "frequency", v.nonnegative("disturbance.frequency", self.frequency))
         _set(self, "phase", v.vector("disturbance.phase", self.phase))
+        if isinstance(self.pulses, str | bytes | Mapping) or not isinstance(self.pulses, Sequence):
+            raise TypeError(f"disturbance.pulses must be a sequence of TorquePulse, got {self.pulses!r}")
+        for i, pulse in enumerate(self.pulses):
+            if not isinstance(pulse, TorquePulse):
+                raise TypeError(f"disturbance.pulses[{i}] must be a TorquePulse, got {pulse!r}")
+        _set(self, "pulses", tuple(self.pulses))
 
     @property
     def is_constant(self) -> bool:
-        return not any(self.amplitude_B)
+        return not any(self.amplitude_B) and not self.pulses
 
     def torque_B(self, t: float) -> np.ndarray:
         """Disturbance torque at time ``t`` (s), B frame, N m."""
-        return np.asarray(self.constant_B) + np.asarray(self.amplitude_B) * np.sin(
+        tau = np.asarray(self.constant_B) + np.asarray(self.amplitude_B) * np.sin(
             self.frequency * t + np.asarray(self.phase)
         )
+        for pulse in self.pulses:
+            if pulse.active(t):
+                tau = tau + np.asarray(pulse.torque_B)
+        return tau
 
 
 Actuator = IdealTorque | ReactionWheels
@@ -672,12 +712,21 @@ def _from_mapping(data: Mapping[str, Any], source: str) -> SatelliteParams:
             sensors = Sensors(**kw)
         except (TypeError, ValueError) as exc:
             raise type(exc)(f"{source} [sensors]: {exc}") from None
-    disturbance = Disturbance()
-    if "disturbance" in top:
-        disturbance = _build(Disturbance, top["disturbance"], f"{source} [disturbance]")
+    disturbance = _disturbance(top["disturbance"], source) if "disturbance" in top else Disturbance()
     try:
         return SatelliteParams(
             hub=hub, actuator=actuator, panels=panels, sensors=sensors, disturbance=disturbance
         )
     except (TypeError, ValueError) as exc:
         raise type(exc)(f"{source}: {exc}") from None
+
+
+def _disturbance(data: Any, source: str) -> Disturbance:
+    """The [disturbance] table; its pulses are an array of tables ``[[disturbance.pulses]]``."""
+    where = f"{source} [disturbance]"
+    table = _table(data, where, _fields(Disturbance)[0], set())
+    raw = table.pop("pulses", [])
+    if not isinstance(raw, list):
+        raise TypeError(f"{where}: pulses must be an array of tables ([[disturbance.pulses]]), got {raw!r}")
+    pulses = tuple(_build(TorquePulse, p, f"{source} [[disturbance.pulses]] #{i}") for i, p in enumerate(raw))
+    return _build(Disturbance, table | {"pulses": pulses}, where)

@@ -14,8 +14,9 @@ Actuation
   saturates each motor; ``set_torque(tau_B)`` maps a body torque to ``u = -G⁺ tau_B`` (G = spin axes
   as columns). At a wheel's speed limit, torque that would speed it up further is dropped; the limit
   is enforced once per physics step.
-* The disturbance torque is added to ``qfrc_applied``; a harmonic one is held constant over each
-  step at its value at the step midpoint.
+* The disturbance torque is added to ``qfrc_applied``; a harmonic one, and torque pulses, are held
+  constant over each step at their value at the step midpoint (a pulse counts in the steps whose
+  midpoint it covers).
 
 Commands persist until changed. State getters (attitude, rates, hinge angles, wheel speeds) read
 ``qpos``/``qvel`` directly; derived quantities (``H_N``, energies, centre of mass) need MuJoCo's
@@ -79,6 +80,7 @@ class BatchArrays(NamedTuple):
     dist_freq: np.ndarray  # (N,)
     dist_phase: np.ndarray  # (N, 3)
     dist_varies: bool
+    dist_pulses: np.ndarray  # (N, 5M): M torque pulses per satellite, each (τ_x, τ_y, τ_z, start, end); zero padded
     sensors: SensorSuite  # the star trackers' and gyros' parameters, state and noise
 
 
@@ -285,7 +287,8 @@ class SatelliteBatch:
         self._dist_freq = np.array([d.frequency for d in dist])
         self._dist_phase = np.array([d.phase for d in dist])
         self._dist_varies = bool(np.any(self._dist_amp != 0.0))
-        self._per_step = self._has_wheels or self._dist_varies
+        self._dist_pulses = _pack_pulses(dist)
+        self._per_step = self._has_wheels or self._dist_varies or self._dist_pulses.shape[1] > 0
         self.sensors = SensorSuite([p.sensors for p in self.params],
                                    streams=[i if p.sensors.stream is None else p.sensors.stream
                                             for i, p in enumerate(self.params)])
@@ -486,7 +489,10 @@ class SatelliteBatch:
 
     def disturbance_torque_B(self, t: float) -> np.ndarray:
         """Disturbance torque of every satellite at time ``t`` (s), B frame, N m, shape (N, 3)."""
-        return self._dist_const + self._dist_amp * np.sin(self._dist_freq[:, None] * t + self._dist_phase)
+        tau = self._dist_const + self._dist_amp * np.sin(self._dist_freq[:, None] * t + self._dist_phase)
+        pulses = self._dist_pulses.reshape(self.n, -1, 5)
+        on = (pulses[:, :, 3] <= t) & (t < pulses[:, :, 4])
+        return tau + np.sum(pulses[:, :, :3] * on[:, :, None], axis=1)
 
     # ------------------------------------------------------------------------------------------------------
     # commands and stepping
@@ -515,7 +521,8 @@ class SatelliteBatch:
         d = self.data
         apply_into(float(t), float(self.model.opt.timestep), self._tau_cmd, self._u_cmd, d.qvel, self._iv_rot,
                    self._iv_wheel, self._ia_wheel, self._wheel_speed_limit, self._dist_const, self._dist_amp,
-                   self._dist_freq, self._dist_phase, self._dist_varies, d.qfrc_applied, d.ctrl, self._u_applied)
+                   self._dist_freq, self._dist_phase, self._dist_varies, self._dist_pulses, d.qfrc_applied, d.ctrl,
+                   self._u_applied)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps (``n * timestep`` seconds) with the current commands."""
@@ -567,13 +574,14 @@ class SatelliteBatch:
             G_pinv=self._G_pinv, wheel_torque_limit=self._wheel_torque_limit, wheel_speed_limit=self._wheel_speed_limit,
             wheel_spin_inertia=self._wheel_spin_inertia, dist_const=self._dist_const, dist_amp=self._dist_amp,
             dist_freq=self._dist_freq, dist_phase=self._dist_phase, dist_varies=self._dist_varies,
+            dist_pulses=self._dist_pulses,
             sensors=self.sensors,
         )
 
     @property
     def applies_per_step(self) -> bool:
-        """Whether the inputs change within a control period (wheels' speed limit, a harmonic disturbance), so
-        that :func:`sat_model.actuators.apply_into` must run before every physics step."""
+        """Whether the inputs change within a control period (wheels' speed limit, a harmonic disturbance, torque
+        pulses), so that :func:`sat_model.actuators.apply_into` must run before every physics step."""
         return self._per_step
 
     def write_mjcf(self, path: str | Path) -> Path:
@@ -582,6 +590,17 @@ class SatelliteBatch:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(self.mjcf, encoding="utf-8")
         return path
+
+
+def _pack_pulses(dist) -> np.ndarray:
+    """(N, 5M) rows (τ_x, τ_y, τ_z, start, end) per pulse, M the most pulses of any satellite; the others are
+    padded with zero-torque pulses over the empty window [0, 0)."""
+    m = max(len(d.pulses) for d in dist)
+    out = np.zeros((len(dist), m, 5))
+    for j, d in enumerate(dist):
+        for k, p in enumerate(d.pulses):
+            out[j, k] = (*p.torque_B, p.start, p.end)
+    return np.ascontiguousarray(out.reshape(len(dist), 5 * m))
 
 
 def _single(name: str) -> property:

@@ -195,11 +195,15 @@ def test_actuator_kernels_match_numpy():
     const, amp = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
     freq, phase = np.array([0.3, 1.1]), rng.normal(size=(n, 3))
     iv_rot = 8 + np.arange(3 * n).reshape(n, 3)
+    # torque pulses (τ, start, end): on at the step's midpoint 2.0005 s or not (end excluded, start included)
+    pulses = np.array([[1.0, 2.0, 3.0, 2.0005, 2.5, 10.0, 20.0, 30.0, 1.0, 2.0005],
+                       [0.5, 0.0, 0.0, 2.0006, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
     apply_into(2.0, 1e-3, tau_cmd, u_cmd, qvel, iv_rot, iv_w, iv_w, np.full((n, W), 600.0), const, amp, freq, phase,
-               True, qfrc, ctrl, applied)
+               True, pulses, qfrc, ctrl, applied)
     blocked = (np.abs(speed) >= 600.0) & (u_cmd * speed > 0)
     assert np.array_equal(applied, np.where(blocked, 0.0, u_cmd))
-    assert np.allclose(qfrc[iv_rot], const + amp * np.sin(freq[:, None] * (2.0 + 0.5e-3) + phase), atol=1e-15)
+    on = np.array([[1.0, 2.0, 3.0], [0.0, 0.0, 0.0]])
+    assert np.allclose(qfrc[iv_rot], const + amp * np.sin(freq[:, None] * (2.0 + 0.5e-3) + phase) + on, atol=1e-15)
     out = np.empty((n, 3))
     applied_torque_into(tau_cmd, G, applied, out)
     assert np.allclose(out, -np.einsum("nkw,nw->nk", G, applied), atol=1e-15)

@@ -3,6 +3,7 @@
 Tiny campaigns (31 s slews, 50 ms control, 4 samples) keep the file under a minute on 2 cores.
 """
 
+import dataclasses
 import json
 import shutil
 import signal
@@ -333,7 +334,6 @@ def test_campaign_file_is_complete_and_current():
     assert load_toml(MonteCarloConfig, path) == MonteCarloConfig()
     assert path.read_text() == to_toml(MonteCarloConfig(), header=campaign_header("slew"), comments=True), (
         f"{path} is stale: regenerate it with scenarios.campaign.write_campaign_file()")
-    import dataclasses
 
     from scenarios.campaign import DispersionConfig
 
@@ -355,6 +355,99 @@ def test_disturbance_and_gyro_bias_dispersions():
         assert all(0.0 <= ph < 2 * np.pi for ph in d.phase) and d.frequency == 0.5
     bias = np.array([s.params.sensors.gyro.bias_B for s in draws])
     assert 0.7e-5 < bias.std() < 1.3e-5 and np.abs(bias).max() <= 3e-5
+
+
+DISPERSED = ['scenario.spacecraft.overrides=["disturbance.amplitude_B = [0.0, 0.0, 0.2]", '
+             '"disturbance.frequency = 0.5"]',
+             "dispersion.disturbance.amplitude_pct=50.0", "dispersion.disturbance.random_phase=true",
+             "dispersion.sensors.gyro_bias=1e-5", "dispersion.initial.attitude_deg=0.1",
+             "dispersion.initial.rate_deg_s=0.01"]
+
+
+def _fingerprint(c, indices) -> str:
+    import hashlib
+
+    out = []
+    for i in indices:
+        s = draw_sample(c, i)
+        p = dataclasses.asdict(s.params)
+        assert p["disturbance"].pop("pulses") == ()
+        out.append([s.drawn, p, s.inertia_scale, s.initial_sigma_BN, s.initial_omega_BN_B])
+    return hashlib.sha256(json.dumps(out).encode()).hexdigest()
+
+
+def test_the_pulse_group_leaves_the_existing_draws_unchanged():
+    """Six samples of a campaign that disperses every group but the pulses: their drawn names (in order), values,
+    true spacecraft and initial states hash to what commit 39d2719 (before the pulses existed) gave."""
+    assert _fingerprint(tiny(6, DISPERSED), range(6)) == \
+        "ff04339662b8915f6a2603013e8464f9fbe88299f2d61f46f37b726e87a3ed93"
+
+
+def test_pulse_draws_are_reproducible_in_their_window_and_independent_of_the_other_groups():
+    base = tiny(extra=DISPERSED)
+    on = ["dispersion.pulses.count=2", "dispersion.pulses.torque=[2.0, 8.0]", "dispersion.pulses.duration=[0.1, 0.4]"]
+    c = tiny(extra=[*DISPERSED, *on])
+    T, t_final = c.scenario.controller.T, c.scenario.t_final
+    for i in range(40):
+        s, again, plain = draw_sample(c, i), draw_sample(c, i), draw_sample(base, i)
+        assert s.drawn == again.drawn and s.params == again.params
+        pulses = s.params.disturbance.pulses
+        assert len(pulses) == 2
+        others = {k: v for k, v in s.drawn.items() if not k.startswith("pulse")}
+        assert others == plain.drawn and list(others) == list(plain.drawn)  # the other groups' draws, same order
+        assert s.params == dataclasses.replace(plain.params, disturbance=dataclasses.replace(
+            plain.params.disturbance, pulses=pulses))
+        for k, p in enumerate(pulses):
+            assert 2.0 <= np.linalg.norm(p.torque_B) <= 8.0 and 0.1 <= p.duration <= 0.4
+            assert T <= p.start and p.end <= t_final
+            assert s.drawn[f"pulse{k}_start_s"] == p.start and s.drawn[f"pulse{k}_duration_s"] == p.duration
+            assert [s.drawn[f"pulse{k}_torque_{a}_Nm"] for a in "xyz"] == list(p.torque_B)
+    # pulse k draws from its own stream: one pulse more leaves the first two alone
+    three = draw_sample(tiny(extra=[*DISPERSED, *on, "dispersion.pulses.count=3"]), 5)
+    assert three.params.disturbance.pulses[:2] == draw_sample(c, 5).params.disturbance.pulses
+    # ± a body axis, a fixed size and duration, anywhere in the run; a pulse of the spacecraft file is kept
+    kept = 'scenario.spacecraft.overrides=["disturbance.pulses = [{torque_B = [0.0, 1.0, 0.0], start = 3.0, ' \
+           'duration = 0.25}]"]'
+    axis = tiny(extra=[kept, "dispersion.pulses.count=1", 'dispersion.pulses.direction="axis"',
+                       "dispersion.pulses.torque=[3.0, 3.0]", 'dispersion.pulses.window="whole_run"'])
+    starts, torques = [], []
+    for i in range(60):
+        first, drawn = draw_sample(axis, i).params.disturbance.pulses
+        assert first.torque_B == (0.0, 1.0, 0.0) and (first.start, first.duration) == (3.0, 0.25)
+        assert sorted(np.abs(drawn.torque_B)) == [0.0, 0.0, 3.0] and drawn.duration == 0.5
+        starts.append(drawn.start)
+        torques.append(drawn.torque_B)
+    assert min(starts) < 5.0 and max(starts) > 25.0 and max(starts) <= 30.5
+    assert len(set(torques)) == 6  # all six signed axes
+
+
+@pytest.mark.parametrize("override, words", [
+    ("dispersion.pulses.count=-1", ["dispersion.pulses", "count = -1"]),
+    ("dispersion.pulses.torque=[3.0, 1.0]", ["dispersion.pulses", "torque = [3.0, 1.0]", "min"]),
+    ("dispersion.pulses.duration=[0.0, 1.0]", ["dispersion.pulses", "duration = [0.0, 1.0]"]),
+    ('dispersion.pulses.window="before_T"', ["dispersion.pulses.window", "'before_T'", "after_T"]),
+    ('dispersion.pulses.direction="x"', ["dispersion.pulses.direction", "'x'", "sphere"]),
+    ("dispersion.pulses.count=1\ndispersion.pulses.duration=[0.5, 2.0]",
+     ["dispersion.pulses.duration = [0.5, 2.0]", "after_T", "30 s", "scenario.t_final = 31 s"]),
+])
+def test_bad_pulse_specs_name_the_key_and_the_value(override, words):
+    with pytest.raises(ConfigError) as exc:
+        tiny(extra=override.split("\n"))
+    for w in words:
+        assert w in str(exc.value), (w, str(exc.value))
+
+
+def test_a_campaign_with_pulses_after_T_runs_and_reports_them():
+    """The stress family's smoke test: a 20 N m pulse of 0.3 s after T on each of two samples. The run completes
+    (the funnel may or may not hold: that is what the family measures), the rows hold the pulses, and the error
+    after T is larger than without them."""
+    on = ["dispersion.pulses.count=1", "dispersion.pulses.torque=[20.0, 20.0]", "dispersion.pulses.duration=[0.3, 0.3]"]
+    rows = run_sample_batch(tiny(2, on), [0, 1])
+    plain = run_sample_batch(tiny(2), [0, 1])
+    for r, p in zip(rows, plain, strict=True):
+        assert r["status"] in ("completed", "funnel_breached", "target_missed"), r["message"]
+        assert 30.0 <= r["params"]["pulse0_start_s"] <= 30.7 and r["params"]["pulse0_torque_Nm"] == 20.0
+        assert r["metrics"]["max_pointing_error_after_T_deg"] > p["metrics"]["max_pointing_error_after_T_deg"]
 
 
 def test_sensor_noise_is_pinned_to_the_sample_and_batches(tmp_path):

@@ -206,3 +206,40 @@ def test_bad_spacecraft_contents_fail_before_simulating(tmp_path):
     cfg = OpenLoopConfig(spacecraft=str(path))
     with pytest.raises(ValueError, match=r"\[hub\]: hub.mass must be > 0, got -750.0"):
         SCENARIO.run(cfg, RunContext())
+
+
+def test_the_attitude_loop_applies_a_pulse_inside_a_control_period_at_the_physics_rate():
+    """The compiled loop at a 10 ms control period over 1 ms physics steps, two satellites of the default
+    spacecraft at rest, no command: the second gets a 4 ms pulse of 10 N m about z that starts 4.3 ms into a
+    period. The physics steps whose midpoints it covers (4.5, 5.5, 6.5, 7.5 ms into the period) get it, so H_N
+    about z grows by exactly 10 N m × 4 ms across that period, and only there; the first satellite (no pulses,
+    the batch pads its list) keeps H_N = 0. Held per control period instead, the pulse would not count at all."""
+    import math
+
+    import pptc
+    from sat_model import Disturbance, PhysicsOptions, SatelliteBatch, Sensors, TorquePulse
+    from scenarios.attitude.guidance import StepReference
+    from scenarios.attitude.loop import AttitudeLoop
+    from scenarios.attitude.metrics import MetricsSetup
+    from scenarios.attitude.navigation import IdealNavigation
+    from scenarios.attitude.open_loop import TorqueSchedule
+    from tests.spacecraft import DEFAULT
+
+    quiet = dataclasses.replace(DEFAULT, sensors=Sensors())
+    pulse = TorquePulse((0.0, 0.0, 10.0), 0.5043, 0.004)
+    params = [quiet, dataclasses.replace(quiet, disturbance=Disturbance(pulses=(pulse,)))]
+    batch = SatelliteBatch(params, options=PhysicsOptions("RK4", 1e-3), spacing=0.0)
+    dt, n = 0.01, 100
+    setup = MetricsSetup(dt=dt, T=1.0, n_steps=n + 1, precision_deg=180.0, margin_target=-1.0, torque_limit=40.0,
+                         n_panels=2, n_wheels=0)
+    loop = AttitudeLoop(batch, IdealNavigation(), StepReference(axis=(0.0, 0.0, 1.0), angle=0.0),
+                        TorqueSchedule(OpenLoopSection(((1.0, 0.0, 0.0, 0.0),)), n_sat=2), period=dt, t_final=n * dt,
+                        yardstick=pptc.Constant(math.pi), metrics=setup, keep_state=True)
+    assert batch.applies_per_step
+    ts = loop.run(initial_sigma_BN=np.zeros((2, 3)), initial_omega_BN_B=np.zeros((2, 3)))[0].timeseries
+    H, _ = batch.conserved_quantities(ts["qpos"], ts["qvel"])  # (K, 2, 3) at t = k dt
+    assert np.allclose(ts["t"], dt * np.arange(n + 1))
+    assert np.all(H[:, 0] == 0.0)
+    jump = np.diff(H[:, 1, 2])
+    assert np.allclose(jump[50], 10.0 * 0.004, rtol=1e-12) and np.allclose(np.delete(jump, 50), 0.0, atol=1e-15)
+    assert np.allclose(H[-1, 1], (0.0, 0.0, 0.04), rtol=0, atol=1e-15)

@@ -23,6 +23,7 @@ from sat_model import (
     SatelliteParams,
     Sensors,
     StarTracker,
+    TorquePulse,
     load_satellite_params,
 )
 from tests.spacecraft import DEFAULT_TOML
@@ -222,6 +223,15 @@ def test_tolerated_axes_are_normalised_and_orthogonalised():
         (lambda: Sensors(seed=-1), "sensors.seed must be >= 0, got -1"),
         (lambda: Sensors(seed=1.5), "sensors.seed must be an integer, got 1.5"),
         (lambda: Disturbance(frequency=-1.0), "disturbance.frequency must be >= 0, got -1.0"),
+        (lambda: TorquePulse((1.0, 0.0, 0.0), -0.5, 1.0), "pulse.start must be >= 0, got -0.5"),
+        (lambda: TorquePulse((1.0, 0.0, 0.0), 2.0, 0.0), "pulse.duration must be > 0, got 0.0"),
+        (lambda: TorquePulse((1.0, float("nan"), 0.0), 2.0, 1.0), r"pulse.torque_B\[1\] must be finite, got nan"),
+        (lambda: TorquePulse((1.0, 0.0), 2.0, 1.0), "pulse.torque_B must have 3 entries, got 2"),
+        (lambda: TorquePulse((1.0, 0.0, 0.0), 1e308, 1e308), r"pulse.start \+ pulse.duration must be finite"),
+        (lambda: Disturbance(pulses=(TorquePulse((1.0, 0.0, 0.0), 2.0, 1.0), {"start": 1.0})),
+         r"disturbance.pulses\[1\] must be a TorquePulse, got \{'start': 1.0\}"),
+        (lambda: Disturbance(pulses=TorquePulse((1.0, 0.0, 0.0), 2.0, 1.0)),
+         "disturbance.pulses must be a sequence of TorquePulse, got TorquePulse"),
         (
             lambda: Disturbance(constant_B=(0.0, 0.0, float("nan"))),
             r"disturbance.constant_B\[2\] must be finite",
@@ -305,6 +315,13 @@ def test_minimal_toml_and_full_inertia(tmp_path):
             r"\[\[panels\]\] #0: panel 'a': stiffness must be >= 0, got -1.0",
         ),
         (lambda t: t + "\nnot toml = = \n", "not valid TOML"),
+        (lambda t: t + "\n[[disturbance.pulses]]\ntorque_B = [1.0, 0.0, 0.0]\nstart = 1.0\n",
+         r"\[\[disturbance.pulses\]\] #0: missing required key\(s\) \['duration'\]"),
+        (lambda t: t + PULSES + "\n[[disturbance.pulses]]\ntorque_B = [1.0, 0.0, 0.0]\nstart = 1.0\nduration = -2.0\n",
+         r"\[\[disturbance.pulses\]\] #2: pulse.duration must be > 0, got -2.0"),
+        (lambda t: t + "\n[[disturbance.pulses]]\ntorque = [1.0, 0.0, 0.0]\nstart = 1.0\nduration = 2.0\n",
+         r"\[\[disturbance.pulses\]\] #0: unknown key\(s\) \['torque'\]"),
+        (lambda t: t + "\n[disturbance]\npulses = 3\n", r"\[disturbance\]: pulses must be an array of tables"),
     ],
 )
 def test_toml_errors_name_file_table_key_and_value(tmp_path, edit, pattern):
@@ -312,6 +329,36 @@ def test_toml_errors_name_file_table_key_and_value(tmp_path, edit, pattern):
     with pytest.raises((ValueError, TypeError), match=pattern) as info:
         load_satellite_params(path)
     assert str(path) in str(info.value)
+
+
+PULSES = """
+[disturbance]
+constant_B = [0.0, 0.01, 0.0]
+[[disturbance.pulses]]
+torque_B = [0.0, 0.0, 2.5]
+start = 31.25
+duration = 0.5
+[[disturbance.pulses]]
+torque_B = [-1.0, 0.0, 0.0]
+start = 40
+duration = 1e-3
+"""
+
+
+def test_torque_pulses_toml_round_trip_and_torque(tmp_path):
+    """[[disturbance.pulses]] loads into TorquePulse objects, equal to the same pulses built in Python; an override
+    reaches a pulse's key; the torque is the pulses on at t (start included, end excluded)."""
+    p = load_satellite_params(_write(tmp_path, MINIMAL + PULSES))
+    d = Disturbance(constant_B=(0.0, 0.01, 0.0), pulses=[TorquePulse((0.0, 0.0, 2.5), 31.25, 0.5),
+                                                         TorquePulse((-1, 0, 0), 40, 0.001)])
+    assert p.disturbance == d and isinstance(d.pulses, tuple) and d.pulses[1].torque_B == (-1.0, 0.0, 0.0)
+    assert Disturbance().pulses == () and not d.is_constant
+    moved = load_satellite_params(_write(tmp_path, MINIMAL + PULSES), ["disturbance.pulses[1].start = 50.0"])
+    assert moved.disturbance.pulses[1] == TorquePulse((-1.0, 0.0, 0.0), 50.0, 0.001)
+    for t, tau in ((31.2499, (0, 0.01, 0)), (31.25, (0, 0.01, 2.5)), (31.7499, (0, 0.01, 2.5)), (31.75, (0, 0.01, 0)),
+                   (40.0005, (-1, 0.01, 0))):
+        assert np.array_equal(d.torque_B(t), tau), t
+        assert np.array_equal(Satellite(p).disturbance_torque_B(t), tau), t
 
 
 def test_missing_file():

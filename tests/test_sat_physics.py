@@ -21,6 +21,7 @@ from sat_model import (
     Sensors,
     SimulationDiverged,
     StarTracker,
+    TorquePulse,
 )
 from sat_model.attitude import mrp_to_dcm, quat_to_dcm, quat_to_mrp
 from tests.spacecraft import DEFAULT, DEFAULT_IDEAL, pyramid_wheel_spacecraft
@@ -203,6 +204,55 @@ def test_harmonic_disturbance_with_midpoint_hold():
     wz = a / (f * 600.0) * (np.cos(ph) - np.cos(f * t + ph))
     assert np.isclose(sat.omega_BN_B[2], wz, rtol=1e-6)
     assert np.allclose(sat.disturbance_torque_B(t), [0.0, 0.5, a * np.sin(f * t + ph)])
+
+
+def test_torque_pulses_change_the_momentum_by_torque_times_duration_at_the_midpoints():
+    """Two rigid spacecraft at rest in one batch, no other torque: one pulse about z on the first, two overlapping
+    pulses about x on the second (the batch pads the first's pulse list). About a principal axis the torque keeps
+    its direction in N, so H_N changes by exactly Σ τ·d; step by step, a physics step [t, t + h] gets a pulse's
+    torque iff its midpoint t + h/2 is in [start, start + duration) (the starts fall between steps)."""
+    h, J = 1e-3, (400.0, 500.0, 600.0)
+    pulses = ((TorquePulse((0.0, 0.0, 3.0), 0.1004, 0.25),),
+              (TorquePulse((1.5, 0.0, 0.0), 0.0502, 0.1), TorquePulse((-0.4, 0.0, 0.0), 0.1, 0.3)))
+    params = [dataclasses.replace(_rigid(J), disturbance=Disturbance(pulses=p)) for p in pulses]
+    batch = SatelliteBatch(params, options=PhysicsOptions("RK4", h))
+    assert batch.applies_per_step
+    H = [batch.H_N.copy()]
+    for _ in range(500):
+        batch.step(1)
+        H.append(batch.H_N.copy())
+    H = np.array(H)  # (501, 2, 3): H_N at t = k h
+    assert np.array_equal(H[0], np.zeros((2, 3)))
+    mid = (np.arange(500) + 0.5) * h
+    for j, ps in enumerate(pulses):
+        expected = sum(np.outer((p.start <= mid) & (mid < p.end), p.torque_B) for p in ps) * h  # per step
+        assert np.allclose(np.diff(H[:, j], axis=0), expected, rtol=0, atol=1e-12)
+        total = sum(np.asarray(p.torque_B) * p.duration for p in ps)
+        assert np.allclose(H[-1, j], total, rtol=1e-12, atol=1e-13), (H[-1, j], total)
+        first = min(p.start for p in ps)
+        assert np.all(H[: int(first / h) + 1, j] == 0.0)  # nothing before the first start
+    assert np.isclose(batch.omega_BN_B[0, 2], 3.0 * 0.25 / J[2], rtol=1e-12)
+    assert np.isclose(batch.omega_BN_B[1, 0], (0.15 - 0.12) / J[0], rtol=1e-12)
+
+
+def test_a_torque_pulse_on_the_flexible_spacecraft_changes_h_n_by_its_inertial_impulse():
+    """The default spacecraft (panels free), a pulse in a general body direction: H_N about the system centre of
+    mass changes by ∫ [NB] τ dt over the pulse (the trapezoid of [NB] at the steps' ends, an O(h²) estimate of
+    the midpoint's), and by nothing outside it."""
+    tau, h = np.array([2.0, -1.0, 3.0]), 1e-3
+    pulse = TorquePulse(tuple(tau), 0.2003, 1.0)
+    sat = Satellite(dataclasses.replace(DEFAULT_IDEAL, disturbance=Disturbance(pulses=(pulse,))),
+                    options=PhysicsOptions("RK4", h))
+    H0, impulse = sat.H_N.copy(), np.zeros(3)
+    for k in range(1500):
+        q0 = sat.q_BN
+        sat.step(1)
+        if pulse.active((k + 0.5) * h):
+            impulse += 0.5 * (quat_to_dcm(q0) + quat_to_dcm(sat.q_BN)).T @ tau * h
+        else:
+            assert np.allclose(sat.H_N, H0 + impulse, rtol=0, atol=1e-9)
+    assert np.linalg.norm(impulse - tau) > 1e-4  # the hub turns during the pulse: not just τ·d
+    assert np.allclose(sat.H_N - H0, impulse, rtol=0, atol=1e-9)
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -77,7 +77,8 @@ def truth_layout(n_panels: int, n_wheels: int) -> pptc.StateLayout:
 # ----------------------------------------------------------------------------------------- flat buffers
 # sat_i columns: quaternion (4), rotational dofs (3), hinge angles (P), hinge rates (P), wheel speeds (W),
 # wheel motors (W). sat_f columns: torque limit (3), wheel torque limit (W), wheel speed limit (W),
-# disturbance constant (3), amplitude (3), frequency, phase (3). The sensors' parameters are the tuple
+# disturbance constant (3), amplitude (3), frequency, phase (3), torque pulses (5M: M pulses, each τ (3), start,
+# end; see sat_model.actuators.apply_into). The sensors' parameters are the tuple
 # sens_p = (√R (N, 9), star-tracker period and latency in control steps (N, 2), outages (N, 2M), gyro σ_v, σ_u
 # (N, 2)) and their state sens_s (N, 13) (sat_model.sensors).
 @njit(cache=True, inline="always", error_model="numpy")
@@ -89,10 +90,10 @@ def _addresses(sat_i, P, W):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _constants(sat_f, W):
-    """(torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase)."""
+    """(torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase, d_pulses)."""
     o = 3 + 2 * W
     return (sat_f[:, 0:3], sat_f[:, 3 : 3 + W], sat_f[:, 3 + W : o], sat_f[:, o : o + 3], sat_f[:, o + 3 : o + 6],
-            sat_f[:, o + 6], sat_f[:, o + 7 : o + 10])
+            sat_f[:, o + 6], sat_f[:, o + 7 : o + 10], sat_f[:, o + 10 :])
 
 
 N_NAV = NAV_SIGNALS.size
@@ -161,7 +162,7 @@ def _actuate_t(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus,
     satellite, or a non-finite command, gets zero torque."""
     n = sat_i.shape[0]
     _, iv_rot, _, _, iv_wheel, ia_wheel = _addresses(sat_i, P, W)
-    torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase = _constants(sat_f, W)
+    torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase, d_pulses = _constants(sat_f, W)
     _, _, _, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, _, _ = _bus(bus, n, W, n_sig)
     varies = False
     for j in range(n):
@@ -172,7 +173,7 @@ def _actuate_t(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus,
     if first:
         command_into(tau_in, torque_limit, G_pinv, u_limit, tau_cmd, u_cmd, flags[:, CLIPPED])
     apply_into(t_phys, h, tau_cmd, u_cmd, qvel, iv_rot, iv_wheel, ia_wheel, speed_limit, d_const, d_amp, d_freq,
-               d_phase, varies, qfrc, ctrl, u_applied)
+               d_phase, varies, d_pulses, qfrc, ctrl, u_applied)
     if first:
         applied_torque_into(tau_cmd, G, u_applied, tau_applied)
 
@@ -329,7 +330,7 @@ def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl,
 
     Every control step k: sense → navigate → guide → control → actuate → watch, then it yields the
     number of physics steps Python must take (``mj_step``) before it resumes; with inputs that change
-    within a period (wheels' speed limits, a harmonic disturbance) it yields 1 and applies the inputs
+    within a period (wheels' speed limits, a harmonic disturbance, torque pulses) it yields 1 and applies the inputs
     before each physics step. ``box`` holds the control step being run (for progress reports). The
     physics time advances by h per physics step, as MuJoCo's ``data.time`` does.
     """
@@ -408,7 +409,8 @@ def _pack_satellites(A) -> tuple[np.ndarray, np.ndarray]:
                                                 axis=1), dtype=np.int64)
     sat_f = np.ascontiguousarray(np.concatenate(
         [A.torque_limit, A.wheel_torque_limit,
-         A.wheel_speed_limit, A.dist_const, A.dist_amp, A.dist_freq[:, None], A.dist_phase], axis=1), dtype=float)
+         A.wheel_speed_limit, A.dist_const, A.dist_amp, A.dist_freq[:, None], A.dist_phase, A.dist_pulses], axis=1),
+        dtype=float)
     return sat_i, sat_f
 
 

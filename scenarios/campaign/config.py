@@ -22,6 +22,7 @@ __all__ = [
     "InitialStateDispersion",
     "MonteCarloConfig",
     "PanelDispersion",
+    "PulseDispersion",
     "SensorDispersion",
     "campaign_header",
     "resolve_campaign",
@@ -124,6 +125,34 @@ class DisturbanceDispersion:
         _check_spread("amplitude_pct", self.amplitude_pct, self.distribution, 100.0)
 
 
+def _check_range(name: str, value: tuple[float, float], lowest: float, strict: bool) -> None:
+    lo, hi = value
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not (lo > lowest if strict else lo >= lowest) or lo > hi:
+        raise ValueError(f"{name} = {list(value)!r} must be [min, max] with {lowest:g} {'<' if strict else '<='} min "
+                         "<= max, finite")
+
+
+@dataclass(frozen=True)
+class PulseDispersion:
+    """Disturbance torque pulses drawn per sample (a thruster misfire), on top of the spacecraft file's own."""
+
+    count: int = 0  # pulses per sample (0: none); pulse k draws from its own stream, whatever the count
+    torque: tuple[float, float] = (5.0, 5.0)  # N m, [min, max]: |τ| uniform in it (min = max: fixed)
+    duration: tuple[float, float] = (0.5, 0.5)  # s, [min, max]: uniform in it (min = max: fixed)
+    window: Literal["after_T", "whole_run"] = "after_T"  # start uniform in [T, t_final − duration] or [0, …]
+    direction: Literal["sphere", "axis"] = "sphere"  # uniform on the unit sphere, or ± one body axis (1/6 each)
+
+    def __post_init__(self):
+        if isinstance(self.count, bool) or not isinstance(self.count, int) or self.count < 0:
+            raise ValueError(f"count = {self.count!r} must be an integer >= 0")
+        _check_range("torque", self.torque, 0.0, False)
+        _check_range("duration", self.duration, 0.0, True)
+        if self.window not in ("after_T", "whole_run"):
+            raise ValueError(f"window = {self.window!r} is not allowed; allowed: 'after_T', 'whole_run'")
+        if self.direction not in ("sphere", "axis"):
+            raise ValueError(f"direction = {self.direction!r} is not allowed; allowed: 'sphere', 'axis'")
+
+
 @dataclass(frozen=True)
 class DispersionConfig:
     """What is dispersed in the true spacecraft, group by group (each group has its own random stream)."""
@@ -133,6 +162,7 @@ class DispersionConfig:
     initial: InitialStateDispersion = field(default_factory=InitialStateDispersion)  # initial attitude and rate
     sensors: SensorDispersion = field(default_factory=SensorDispersion)  # gyro bias; per-sample noise seed
     disturbance: DisturbanceDispersion = field(default_factory=DisturbanceDispersion)  # amplitude and phase
+    pulses: PulseDispersion = field(default_factory=PulseDispersion)  # torque pulses: count, size, start window
 
 
 # name -> what it asks of one sample (every criterion is also a column of the table)
@@ -177,6 +207,13 @@ class MonteCarloConfig:
         if isinstance(self.worst_count, bool) or not isinstance(self.worst_count, int) or self.worst_count < 0:
             raise ValueError(f"worst_count = {self.worst_count!r} must be an integer >= 0")
         ini, c = self.dispersion.initial, self.scenario.controller
+        pd, t_final = self.dispersion.pulses, self.scenario.t_final
+        earliest = c.T if pd.window == "after_T" else 0.0
+        if pd.count and not earliest + pd.duration[1] <= t_final:
+            raise ValueError(
+                f"dispersion.pulses.duration = {list(pd.duration)!r} s does not fit in the start window "
+                f"(window = {pd.window!r}): a pulse must start at or after {earliest:g} s and end by "
+                f"scenario.t_final = {t_final:g} s")
         if c.kind in ("pptc", "ppc-exp") and not ini.attitude_bound_deg < c.rho_0_deg:
             raise ValueError(
                 f"dispersion.initial.attitude_deg = {ini.attitude_deg!r} ({ini.distribution}) can draw initial"

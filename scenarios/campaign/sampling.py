@@ -10,14 +10,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sat_model.params import Disturbance, Hub, Panel, SatelliteParams
+from sat_model.params import Disturbance, Hub, Panel, SatelliteParams, TorquePulse
 from scenarios.attitude.scenarios import SlewConfig, spacecraft_params
 from scenarios.campaign.config import TRUNCATION_SIGMA, CampaignError, MonteCarloConfig
 
 __all__ = ["Sample", "draw_sample", "nominal_spacecraft"]
 
-# Stream numbers of the per-sample SeedSequence(S, spawn_key=(index, stream)): one per dispersion group.
+# Stream numbers of the per-sample SeedSequence(S, spawn_key=(index, stream)): one per dispersion group (pulse k
+# of the pulses group: spawn_key=(index, _STREAM_PULSES, k)).
 _STREAM_INERTIA, _STREAM_PANELS, _STREAM_INITIAL, _STREAM_SENSORS, _STREAM_DISTURBANCE, _STREAM_NOISE_SEED = range(6)
+_STREAM_PULSES = 6
 
 
 @dataclass(frozen=True)
@@ -118,9 +120,37 @@ def _draw_disturbance(campaign: MonteCarloConfig, index: int, nominal: Satellite
     drawn["disturbance_scale"] = scale
     for a, ph in zip("xyz", phase, strict=True):
         drawn[f"disturbance_phase_{a}_rad"] = float(ph)
-    return Disturbance(constant_B=tuple((np.asarray(dist.constant_B) * scale).tolist()),
-                       amplitude_B=tuple((np.asarray(dist.amplitude_B) * scale).tolist()),
-                       frequency=dist.frequency, phase=tuple(phase.tolist()))
+    return dataclasses.replace(dist, constant_B=tuple((np.asarray(dist.constant_B) * scale).tolist()),
+                               amplitude_B=tuple((np.asarray(dist.amplitude_B) * scale).tolist()),
+                               phase=tuple(phase.tolist()))
+
+
+def _draw_pulses(campaign: MonteCarloConfig, index: int, drawn: dict) -> tuple[TorquePulse, ...]:
+    """``count`` torque pulses, pulse k from its own stream (S, (index, pulses, k)): |τ|, duration, start (uniform
+    in the window: [T or 0, t_final − duration]) and the direction (on the sphere, or ± a body axis)."""
+    pd, cfg = campaign.dispersion.pulses, campaign.scenario
+    earliest = cfg.controller.T if pd.window == "after_T" else 0.0
+    pulses = []
+    for k in range(pd.count):
+        rng = np.random.default_rng(np.random.SeedSequence(campaign.seed, spawn_key=(index, _STREAM_PULSES, k)))
+        size = float(rng.uniform(*pd.torque))
+        duration = float(rng.uniform(*pd.duration))
+        start = float(rng.uniform(earliest, cfg.t_final - duration))
+        if pd.direction == "sphere":
+            v = rng.standard_normal(3)
+            while not np.linalg.norm(v) > 1e-9:  # (measure zero)
+                v = rng.standard_normal(3)
+            direction = v / np.linalg.norm(v)
+        else:
+            a = int(rng.integers(6))
+            direction = np.zeros(3)
+            direction[a % 3] = 1.0 if a < 3 else -1.0
+        torque = size * direction
+        pulses.append(TorquePulse(tuple(torque.tolist()), start, duration))
+        drawn[f"pulse{k}_start_s"], drawn[f"pulse{k}_duration_s"], drawn[f"pulse{k}_torque_Nm"] = start, duration, size
+        for a, x in zip("xyz", torque, strict=True):
+            drawn[f"pulse{k}_torque_{a}_Nm"] = float(x)
+    return tuple(pulses)
 
 
 def _draw_initial(campaign: MonteCarloConfig, index: int, drawn: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -152,10 +182,11 @@ def draw_sample(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams
     if nominal is None:
         nominal = nominal_spacecraft(campaign.scenario)
     drawn: dict[str, float] = {}
-    true = dataclasses.replace(nominal, hub=_draw_hub(campaign, index, nominal, drawn),
-                               panels=_draw_panels(campaign, index, nominal, drawn),
-                               sensors=_draw_sensors(campaign, index, nominal, drawn),
-                               disturbance=_draw_disturbance(campaign, index, nominal, drawn))
+    hub, panels = _draw_hub(campaign, index, nominal, drawn), _draw_panels(campaign, index, nominal, drawn)
+    sensors = _draw_sensors(campaign, index, nominal, drawn)
+    dist = _draw_disturbance(campaign, index, nominal, drawn)  # (the drawn names keep this order)
+    dist = dataclasses.replace(dist, pulses=dist.pulses + _draw_pulses(campaign, index, drawn))
+    true = dataclasses.replace(nominal, hub=hub, panels=panels, sensors=sensors, disturbance=dist)
     J_nom = np.diag(nominal.locked_inertia_B) * np.asarray(campaign.scenario.uncertainty.inertia_scale)
     J_true = np.diag(true.locked_inertia_B)
     for a, jt, jn in zip("xyz", J_true, J_nom, strict=True):
