@@ -174,23 +174,22 @@ def _set_attitude(x, q):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _triple(F, P):
-    """F P Fᵀ for 6×6 matrices in plain loops (a BLAS call costs more than the arithmetic at this size)."""
-    FP = np.empty((6, 6))
-    for r in range(6):
-        for c in range(6):
-            acc = 0.0
-            for i in range(6):
-                acc += F[r, i] * P[i, c]
-            FP[r, c] = acc
+def _mul6(A, B):
+    """A B for 6×6 matrices in plain loops (a BLAS call costs more than the arithmetic at this size)."""
     out = np.empty((6, 6))
     for r in range(6):
         for c in range(6):
             acc = 0.0
             for i in range(6):
-                acc += FP[r, i] * F[c, i]
+                acc += A[r, i] * B[i, c]
             out[r, c] = acc
     return out
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _triple(F, P):
+    """F P Fᵀ for 6×6 matrices."""
+    return _mul6(_mul6(F, P), F.T)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
