@@ -47,26 +47,33 @@ def record_attitude(out: RunOutput, path: Path, recording_id: str, spawn: bool) 
         _events(rec, out, s, t, lim)
 
 
-TABS = ("torque [N m]", "e [deg]", "pointing [log10 deg]", "knowledge [arcsec]", "gyro bias [deg/h]",
-        "star tracker [arcsec]", "omega [deg/s]", "panels [rad]", "wheels [rad/s]", "estimates", "sigma1, sigma2",
-        "z_i", "omega_1", "u [rad/s^2]")
+# The tabs: (name, the origin of its view, or (root, title) for one view per axis, what it needs to have data)
+_TAB_VIEWS = (
+    ("torque [N m]", "/act/torque", None),
+    ("e [deg]", ("/att/err", "e_{a} true and navigated, ±rho [deg]"), None),
+    ("pointing [log10 deg]", "/att/pointing", None),
+    ("knowledge [arcsec]", ("/nav/knowledge", "knowledge error {a} and the filter's ±3 sigma [arcsec]"), None),
+    ("gyro bias [deg/h]", "/nav/bias", None),
+    ("star tracker [arcsec]", "/nav/star_tracker", None),
+    ("omega [deg/s]", "/att/omega", None),
+    ("panels [rad]", "/flex", None),
+    ("wheels [rad/s]", "/act/wheels", "wheels"),
+    ("estimates", "/ctrl/estimates", "chain"),
+    ("sigma1, sigma2", "/ctrl/gains", "chain"),
+    ("z_i", "/ctrl/z", "chain"),
+    ("omega_1", "/ctrl/omega", "chain"),
+    ("u [rad/s^2]", "/ctrl/u", "chain"),
+)
+TABS = tuple(name for name, _, _ in _TAB_VIEWS)
 
 
-def _tab_views(legend: rrb.PlotLegend) -> dict[str, rrb.TimeSeriesView | rrb.Vertical]:
-    """Every tab's view, by its name in :data:`TABS`."""
-    def one(name, origin):
+def _tab_view(name: str, origin, legend: rrb.PlotLegend) -> rrb.TimeSeriesView | rrb.Vertical:
+    """One tab: a view of ``origin``, or for (root, title) a view per axis."""
+    if isinstance(origin, str):
         return rrb.TimeSeriesView(origin=origin, name=name, plot_legend=legend)
-
-    def per_axis(name, root, title):
-        return rrb.Vertical(*[rrb.TimeSeriesView(origin=f"{root}/{a}", name=title.format(a=a), plot_legend=legend)
-                              for a in "xyz"], name=name)
-
-    origins = ("/act/torque", None, "/att/pointing", None, "/nav/bias", "/nav/star_tracker", "/att/omega", "/flex",
-               "/act/wheels", "/ctrl/estimates", "/ctrl/gains", "/ctrl/z", "/ctrl/omega", "/ctrl/u")
-    views = {n: one(n, o) for n, o in zip(TABS, origins, strict=True) if o is not None}
-    views[TABS[1]] = per_axis(TABS[1], "/att/err", "e_{a} true and navigated, ±rho [deg]")
-    views[TABS[3]] = per_axis(TABS[3], "/nav/knowledge", "knowledge error {a} and the filter's ±3 sigma [arcsec]")
-    return {n: views[n] for n in TABS}
+    root, title = origin
+    return rrb.Vertical(*[rrb.TimeSeriesView(origin=f"{root}/{a}", name=title.format(a=a), plot_legend=legend)
+                          for a in "xyz"], name=name)
 
 
 def attitude_blueprint(extent: float = 5.0, wheels: bool = False, chain: bool = True,
@@ -86,8 +93,8 @@ def attitude_blueprint(extent: float = 5.0, wheels: bool = False, chain: bool = 
                                plot_legend=rrb.PlotLegend(visible=False)) for a in axes]
     log = rrb.TimeSeriesView(origin="/att/log", name="log10 |e| per axis and log10 rho [deg]",
                              plot_legend=rrb.PlotLegend(corner="RightTop", visible=True))
-    dropped = ({TABS[8]} if not wheels else set()) | (set(TABS[9:]) if not chain else set())
-    tabs = {n: v for n, v in _tab_views(legend).items() if n not in dropped}
+    has = {None: True, "wheels": wheels, "chain": chain}
+    tabs = {n: _tab_view(n, o, legend) for n, o, needs in _TAB_VIEWS if has[needs]}
     if active_tab is not None and active_tab not in tabs:
         raise ValueError(f"active_tab must be one of {tuple(tabs)}, got {active_tab!r}")
     d = 2.0 * extent
