@@ -152,6 +152,10 @@ class PulseDispersion:
         if self.direction not in ("sphere", "axis"):
             raise ValueError(f"direction = {self.direction!r} is not allowed; allowed: 'sphere', 'axis'")
 
+    def earliest_start(self, T: float) -> float:
+        """The start of the window a pulse's start is drawn in: T (``after_T``) or 0 (``whole_run``)."""
+        return T if self.window == "after_T" else 0.0
+
 
 @dataclass(frozen=True)
 class DispersionConfig:
@@ -208,7 +212,7 @@ class MonteCarloConfig:
             raise ValueError(f"worst_count = {self.worst_count!r} must be an integer >= 0")
         ini, c = self.dispersion.initial, self.scenario.controller
         pd, t_final = self.dispersion.pulses, self.scenario.t_final
-        earliest = c.T if pd.window == "after_T" else 0.0
+        earliest = pd.earliest_start(c.T)
         if pd.count and not earliest + pd.duration[1] <= t_final:
             raise ValueError(
                 f"dispersion.pulses.duration = {list(pd.duration)!r} s does not fit in the start window "

@@ -129,7 +129,7 @@ def _draw_pulses(campaign: MonteCarloConfig, index: int, drawn: dict) -> tuple[T
     """``count`` torque pulses, pulse k from its own stream (S, (index, pulses, k)): |τ|, duration, start (uniform
     in the window: [T or 0, t_final − duration]) and the direction (on the sphere, or ± a body axis)."""
     pd, cfg = campaign.dispersion.pulses, campaign.scenario
-    earliest = cfg.controller.T if pd.window == "after_T" else 0.0
+    earliest = pd.earliest_start(cfg.controller.T)
     pulses = []
     for k in range(pd.count):
         rng = np.random.default_rng(np.random.SeedSequence(campaign.seed, spawn_key=(index, _STREAM_PULSES, k)))
