@@ -463,12 +463,7 @@ def comparison_paragraph(metrics: dict, cfg: Example2Config) -> str:
         return "Paper claims not checked: the proposed controller was not run."
     if p["status"] != Status.COMPLETED:
         return f"Paper claims not checked: the proposed controller did not complete ({p['message']})."
-    d = metrics.get("dsc")
-    if d is not None and (d["status"] != Status.COMPLETED or d.get("max_e_15_20") is None):
-        d = None  # the claims against the DSC need its whole run
-    claims = [*_claims_error(p, cfg), *_claim_filter(p, d, cfg), *_claims_against_dsc(p, d),
-              *_claims_bounded(p, d, cfg)]
-    text = "Paper's claims for Example 2, against this run:\n" + render_claims(claims)
+    text = "Paper's claims for Example 2, against this run:\n" + render_claims(claims_example2(metrics, cfg))
     if p["max_e_15_20"] is not None:
         text += "".join("\n" + line for line in _ablations(metrics, p))
     return text
@@ -478,7 +473,7 @@ def claims_example2(metrics: dict, cfg: Example2Config) -> list[Claim]:
     """The claims as :class:`Claim` objects (the verdicts the paragraph prints)."""
     p, d = metrics["proposed"], metrics.get("dsc")
     if d is not None and (d["status"] != Status.COMPLETED or d.get("max_e_15_20") is None):
-        d = None
+        d = None  # the claims against the DSC need its whole run
     return [*_claims_error(p, cfg), *_claim_filter(p, d, cfg), *_claims_against_dsc(p, d),
             *_claims_bounded(p, d, cfg)]
 
