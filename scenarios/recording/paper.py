@@ -96,30 +96,34 @@ def rr_time_range(t0: float, t1: float) -> enc.TimeRange:
                          end=enc.TimeRangeBoundary.absolute(seconds=t1))
 
 
+def _select(root: str, names, *extra: str) -> list[str]:
+    """View contents: the controllers ``names`` under ``root`` and the single entities ``extra`` there."""
+    return [f"+ {root}/{n}/**" for n in names] + [f"+ {root}/{e}" for e in extra]
+
+
 def example2_blueprint(ts: dict[str, dict], T: float, rho_T: float, active_tab: str | None = None) -> rrb.Blueprint:
     """One tab per figure of the paper (the proposed law against the DSC), one for the other controllers,
     one for the events. The y ranges are set from the run (:func:`_y_range`) so that no t = 0 transient flattens
-    a plot; the funnel's first second has its own view."""
+    a plot; the funnel's first 2T has its own view."""
     cmp_ = [n for n in COMPARED if n in ts]
     others = [n for n in ts if n not in COMPARED] + (["proposed"] if "proposed" in ts else [])
-    sel = lambda root, names, *extra: [f"+ {root}/{n}/**" for n in names] + [f"+ {root}/{e}" for e in extra]  # noqa: E731
     e_late = _y_range(ts, cmp_, "e", T, also=(rho_T, -rho_T))
     fig2 = rrb.Horizontal(
         rrb.Vertical(
-            _view("/e", f"e and ±rho, first {2 * T:g} s", sel("/e", cmp_, "funnel"), x=(0.0, 2 * T)),
-            _view("/e", "e and ±rho, whole run (y: after T; colours as above)", sel("/e", cmp_, "funnel"), y=e_late,
+            _view("/e", f"e and ±rho, first {2 * T:g} s", _select("/e", cmp_, "funnel"), x=(0.0, 2 * T)),
+            _view("/e", "e and ±rho, whole run (y: after T; colours as above)", _select("/e", cmp_, "funnel"), y=e_late,
                   legend=None)),
         rrb.Vertical(
-            _view("/x1", "x1 and y_d", sel("/x1", cmp_, "y_d"), legend="LeftBottom"),
-            _view("/x2", "x2", sel("/x2", cmp_), legend="RightBottom")),
+            _view("/x1", "x1 and y_d", _select("/x1", cmp_, "y_d"), legend="LeftBottom"),
+            _view("/x2", "x2", _select("/x2", cmp_), legend="RightBottom")),
         name=EX2_TABS[0])
     fig3 = rrb.Vertical(
-        _view("/u", "control u", sel("/u", cmp_), legend="RightBottom"),
-        _view("/dyn", "unmodeled dynamics xi and dynamic signal r", sel("/dyn/r", cmp_) + sel("/dyn/xi", cmp_),
+        _view("/u", "control u", _select("/u", cmp_), legend="RightBottom"),
+        _view("/dyn", "unmodeled dynamics xi and dynamic signal r", _select("/dyn/r", cmp_) + _select("/dyn/xi", cmp_),
               legend="RightBottom"),
         name=EX2_TABS[1])
     fig4 = rrb.Vertical(
-        _view("/w1", "filter error omega_1", sel("/w1", cmp_), legend="RightBottom",
+        _view("/w1", "filter error omega_1", _select("/w1", cmp_), legend="RightBottom",
               y=_y_range(ts, cmp_, "w1", 0.1 * T)),
         _view("/estimates", "estimates of the proposed law: gamma_hat_1, theta_hat_1, theta_hat_2",
               ["+ /estimates/proposed/**"], legend="LeftTop"),
@@ -129,11 +133,12 @@ def example2_blueprint(ts: dict[str, dict], T: float, rho_T: float, active_tab: 
     t_end = max(float(v["t"][-1]) for v in ts.values())
     room = (0.0, 1.3 * t_end)  # empty time on the right, where the legend of many controllers goes
     rest = rrb.Grid(
-        _view("/norm", f"e/rho, each in its own funnel (±1), first {2 * T:g} s", sel("/norm", others, "bounds"),
+        _view("/norm", f"e/rho, each in its own funnel (±1), first {2 * T:g} s", _select("/norm", others, "bounds"),
               y=(-1.2, 1.2), x=(0.0, 2 * T), legend=None),
-        _view("/norm", "e/rho, whole run", sel("/norm", others, "bounds"), y=(-1.2, 1.2), x=room),
-        _view("/u", "control u (y: after T)", sel("/u", others), y=_y_range(ts, others, "u", T), x=room),
-        _view("/w1", "filter error omega_1 (y: after T)", sel("/w1", others), y=_y_range(ts, others, "w1", T), x=room),
+        _view("/norm", "e/rho, whole run", _select("/norm", others, "bounds"), y=(-1.2, 1.2), x=room),
+        _view("/u", "control u (y: after T)", _select("/u", others), y=_y_range(ts, others, "u", T), x=room),
+        _view("/w1", "filter error omega_1 (y: after T)", _select("/w1", others), y=_y_range(ts, others, "w1", T),
+              x=room),
         grid_columns=2, name=EX2_TABS[3])
     if active_tab is not None and active_tab not in EX2_TABS:
         raise ValueError(f"active_tab must be one of {EX2_TABS}, got {active_tab!r}")
