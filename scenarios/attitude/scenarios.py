@@ -103,8 +103,8 @@ class ControllerConfig:
     """Controller choice and gains. Funnel values are per axis, in degrees of x₁ = 4σ_BR ≈ angle."""
 
     kind: Literal["pptc", "mrp-feedback", "dsc", "ppc-exp"] = "pptc"  # the controller
-    K: float = 150.0  # N m, MRP feedback (uses the 40 N m budget on the 60° step)
-    P: float = 400.0  # N m s, MRP feedback
+    K: float = 5880.0  # N m, MRP feedback: 4 ς_z1 ς_z2 J0_zz (docs/comparison.md, "Tuning protocol")
+    P: float = 3430.0  # N m s, MRP feedback: (ς_z1 + ς_z2) J0_zz, poles (−ς_z1, −ς_z2) on the slew axis
     T: float = 30.0  # s, prescribed time
     rho_0_deg: float = 1.0  # deg, funnel ρ(0) per axis (eq:mu with μ₀ = ρ₀)
     rho_T_deg: float = 0.0048  # deg, funnel ρ(t ≥ T) per axis of the navigated error (fitted to the sensors)

@@ -56,9 +56,12 @@ class InertiaDispersion:
     distribution: Literal["uniform", "normal"] = "uniform"  # uniform: δ in ±spread; normal: 1σ = spread, ±3σ
     principal_pct: tuple[float, ...] = (20.0, 20.0, 20.0)  # %, hub J_xx, J_yy, J_zz: true = nominal·(1 + δ)
     products_pct: float = 5.0  # %, of the smallest nominal hub principal moment, added to J_xy, J_xz, J_yz
+    non_physical: Literal["refuse", "redraw"] = "refuse"  # a draw that is no rigid body: refuse the campaign, or redraw
 
     def __post_init__(self):
         _check_distribution(self.distribution)
+        if self.non_physical not in ("refuse", "redraw"):
+            raise ValueError(f"non_physical = {self.non_physical!r} is not allowed; allowed: refuse, redraw")
         if len(self.principal_pct) != 3:
             raise ValueError(f"principal_pct = {list(self.principal_pct)!r} must have 3 entries (x, y, z)")
         for i, p in enumerate(self.principal_pct):

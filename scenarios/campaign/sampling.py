@@ -57,10 +57,11 @@ def nominal_spacecraft(cfg: SlewConfig) -> SatelliteParams:
     return spacecraft_params(cfg, 0)
 
 
-def _draw_hub(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, drawn: dict) -> Hub:
-    """Hub inertia: the principal moments scaled by (1 + δ), the products added (a share of the smallest moment)."""
-    inert = campaign.dispersion.inertia
-    dev = _deviates(_rng(campaign.seed, index, _STREAM_INERTIA), inert.distribution, 6)
+MAX_REDRAWS = 1000  # non_physical = "redraw": draws of one sample's hub before the campaign is refused
+
+
+def _hub_from(nominal: SatelliteParams, inert, dev: np.ndarray) -> tuple[np.ndarray, Hub | None, str]:
+    """The dispersed hub inertia of deviates ``dev`` (6), and its Hub (None and why when it is no rigid body)."""
     J = np.array(nominal.hub.inertia_B, dtype=float)
     J_small = float(np.min(np.linalg.eigvalsh(J)))
     for i in range(3):
@@ -68,14 +69,33 @@ def _draw_hub(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, 
     for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
         J[i, j] = J[j, i] = J[i, j] + dev[3 + k] * inert.products_pct / 100.0 * J_small
     try:
-        hub = Hub(mass=nominal.hub.mass, inertia_B=tuple(tuple(float(x) for x in row) for row in J))
+        return J, Hub(mass=nominal.hub.mass, inertia_B=tuple(tuple(float(x) for x in row) for row in J)), ""
     except ValueError as exc:
+        return J, None, str(exc)
+
+
+def _draw_hub(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, drawn: dict) -> Hub:
+    """Hub inertia: the principal moments scaled by (1 + δ), the products added (a share of the smallest moment).
+
+    A draw that is no rigid body (not positive definite, triangle inequality broken) refuses the campaign, or
+    with ``non_physical = "redraw"`` is drawn again from the same stream until it is one: the sample is then
+    drawn from the dispersion restricted to rigid bodies (``hub_redraws`` says how many draws were refused)."""
+    inert = campaign.dispersion.inertia
+    rng = _rng(campaign.seed, index, _STREAM_INERTIA)
+    for redraws in range(MAX_REDRAWS):
+        J, hub, why = _hub_from(nominal, inert, _deviates(rng, inert.distribution, 6))
+        if hub is not None or inert.non_physical == "refuse":
+            break
+    if hub is None:
+        tried = f" in {MAX_REDRAWS} draws" if inert.non_physical == "redraw" else ""
         raise CampaignError(
             f"dispersion.inertia (principal_pct = {list(inert.principal_pct)}, products_pct = {inert.products_pct},"
-            f" {inert.distribution}): sample {index} draws a non-physical hub: {exc}") from None
+            f" {inert.distribution}): sample {index} draws a non-physical hub{tried}: {why}")
     for (i, j), name in zip(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)), ("xx", "yy", "zz", "xy", "xz", "yz"),
                             strict=True):
         drawn[f"hub_J{name}_kgm2"] = float(J[i, j])
+    if inert.non_physical == "redraw":
+        drawn["hub_redraws"] = float(redraws)
     return hub
 
 
