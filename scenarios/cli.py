@@ -141,6 +141,12 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    if args.samples is not None:
+        return cmd_compare_campaign(args)
+    for option, value in (("--stress", args.stress), ("--workers", args.workers), ("--batch", args.batch)):
+        if value is not None:
+            raise ConfigError(f"{option} needs --samples N: it belongs to a comparison over N dispersed samples")
+    args.seed = 0 if args.seed is None else args.seed
     scenario = _scenario(args.name)
     if not scenario.controllers:
         raise ConfigError("this scenario has no controllers to compare")
@@ -170,6 +176,46 @@ def cmd_compare(args) -> int:
     if Status.INTERRUPTED in statuses.values():
         return EXIT_INTERRUPTED
     return EXIT_OK if all(Status(st).finished for k, st in statuses.items() if k not in refused) else EXIT_FAILED
+
+
+def cmd_compare_campaign(args) -> int:
+    """``pptc compare NAME --samples N [--stress FAMILY]``: every controller over the same N dispersed samples."""
+    from scenarios.campaign import CampaignError
+    from scenarios.campaign.comparison import plan_comparison, run_comparison
+    from scenarios.folders import campaign_folder, replace_with_empty
+
+    if args.no_record:
+        raise ConfigError("--no-record: a comparison over dispersed samples writes no recording (rerun one sample "
+                          "with `pptc montecarlo NAME --only INDEX --out DIR/CONTROLLER`)")
+    workers = 1 if args.workers is None else args.workers
+    batch = DEFAULT_BATCH if args.batch is None else args.batch
+    for option, value in (("--samples", args.samples), ("--workers", workers), ("--batch", batch)):
+        if value < 1:
+            raise ConfigError(f"{option} {value}: must be an integer >= 1")
+    say = (lambda text: None) if args.quiet else (lambda text: print(text, flush=True))
+    try:
+        plan = plan_comparison(args.name, args.stress, args.config, args.set or [], args.samples,
+                               args.seed, workers=workers, batch=batch)
+        for kind, why in plan.refused.items():
+            say(f"{kind}: refused: {why}")
+        out = _default_out(args, f"runs/compare-{args.name}-{plan.family}")
+        with campaign_folder(out, force=args.force, command=args.command_line, kind="compare-montecarlo") as path:
+            if args.force:
+                try:
+                    from scenarios.campaign.comparison import _check_resume
+
+                    _check_resume(plan, path)
+                except CampaignError:  # another comparison: --force starts this one afresh
+                    replace_with_empty(path)
+            comparison = run_comparison(plan, path, workers=workers, batch=batch, say=say, command=args.command_line)
+    except CampaignError as exc:
+        raise ConfigError(str(exc)) from None
+    say(comparison["table"])
+    say(f"comparison: {path / 'comparison.json'}")
+    say(f"campaign folders: {', '.join(str(path / k) for k in plan.campaigns)}")
+    if comparison["status"] == Status.INTERRUPTED or INTERRUPTS.received is not None:
+        return EXIT_INTERRUPTED
+    return EXIT_OK
 
 
 def _run_controllers(args, scenario: Scenario, cfgs: dict, folder: Path) -> tuple[dict, dict]:
@@ -245,10 +291,10 @@ def cmd_show(args) -> int:
     if kind == "foreign":
         raise FolderError(f"{args.dir} is not a pptc folder ({why}); `pptc show` reads run, compare and campaign "
                           "folders")
-    file = path / ("comparison.json" if kind == "compare" else "summary.json")
+    file = path / ("comparison.json" if kind.startswith("compare") else "summary.json")
     summary = _mapping(file)
-    show = {"run": _show_run, "compare": _show_compare, "montecarlo": _show_campaign,
-            "montecarlo-sample": _show_sample}[kind]
+    show = {"run": _show_run, "compare": _show_compare, "compare-montecarlo": _show_compare_campaign,
+            "montecarlo": _show_campaign, "montecarlo-sample": _show_sample}[kind]
     try:
         text = show(summary, path)  # whole before anything is printed
     except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
@@ -313,6 +359,12 @@ def _show_compare(c: dict, path: Path) -> str:
         lines.append(c["table"])  # a paper example's own table, as the compare printed it
     lines.append(f"run folders: {', '.join(str(path.resolve() / k) for k in metrics)}")
     return "\n".join(lines)
+
+
+def _show_compare_campaign(c: dict, path: Path) -> str:
+    from scenarios.campaign.comparison import comparison_table
+
+    return "\n".join([comparison_table(c), f"campaign folders: {', '.join(str(path.resolve() / k) for k in c['metrics'])}"])
 
 
 def _show_campaign(s: dict, path: Path) -> str:
@@ -507,6 +559,11 @@ RUN_EXIT = ("Exit code 0 = completed: reached the end time, funnel kept, every t
             "130 = interrupted (the folder is complete up to then).")
 
 
+# The stress families (the help text says them without importing the campaign code; a test checks them against
+# scenarios.campaign.comparison.families()).
+STRESS_FAMILIES = ("inertia", "initial", "nominal", "pulses", "sensors-2x", "torque-limit")
+
+
 def _compare_description() -> str:
     runs = "; ".join(f"{', '.join(names)}: {', '.join(ctrls)}" for names, ctrls in COMPARE_CONTROLLERS.items())
     return ("Run every controller of a scenario one after the other, with the same config and seed (" + runs +
@@ -515,13 +572,18 @@ def _compare_description() -> str:
             "timeseries.npz, recording.rrd) and DIR/comparison.json, and prints one table (DIR defaults to "
             "runs/compare-NAME). Exit code 0 = every controller that ran reached its end time (a missed target "
             "shows in the table), 1 = one of them breached its funnel, went non-finite or failed, 2 = bad input "
-            "(nothing run: also when every controller refuses), 130 = interrupted.")
+            "(nothing run: also when every controller refuses), 130 = interrupted. With --samples N: every controller over "
+            "the same N dispersed samples (the campaign of `pptc montecarlo NAME`, or a stress family: --stress), one "
+            "table of pass rates with their 95 % lower bounds, margins, errors after T, settle times and torques; "
+            "exit code 0 = every controller that was not refused ran every sample (failing samples are the result, "
+            "not an error), 2 = bad input, 130 = interrupted (rerun the same command to resume).")
 
 
 def _run_options(sp, single: bool) -> None:
     """The options of ``run`` (single) and ``compare``."""
     sp.add_argument("--config", metavar="FILE.toml", help="scenario config file (default: the scenario's defaults; "
-                    "`pptc config NAME` prints them)")
+                    "`pptc config NAME` prints them)" + ("" if single else "; with --samples a campaign file, "
+                                                          "instead of --stress"))
     sp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
                     help="override a config value, repeatable; VALUE is TOML (30.0, [0.0, 0.0, 1.0], \"pptc\"), "
                          "else a string")
@@ -530,7 +592,12 @@ def _run_options(sp, single: bool) -> None:
                         help="run this controller (default: the config's; the choices are in `pptc compare --help`)")
     default = "runs/NAME" if single else "runs/compare-NAME"
     sp.add_argument("--out", metavar="DIR", help=f"output folder (default {default}; replaced whole at the end)")
-    sp.add_argument("--seed", type=seed_argument, default=0, help="random seed of the sensor noise (default 0)")
+    if single:
+        sp.add_argument("--seed", type=seed_argument, default=0, help="random seed of the sensor noise (default 0)")
+    else:
+        sp.add_argument("--seed", type=seed_argument, default=None,
+                        help="random seed of the sensor noise (default 0); with --samples the campaign seed (default: "
+                             "the campaign's, 0)")
     sp.add_argument("--no-record", action="store_true", help="do not write the Rerun recording(s)")
     if single:
         sp.add_argument("--spawn", action="store_true",
@@ -565,6 +632,17 @@ def build_parser() -> argparse.ArgumentParser:
                         description=_compare_description())
     sp.add_argument("name", help="scenario name: slew, slew3d, track or paper-ex2")
     _run_options(sp, single=False)
+    sp.add_argument("--samples", type=int, metavar="N",
+                    help="compare over N dispersed samples instead of one run: every controller runs the same "
+                         "campaign (`pptc montecarlo`) into DIR/CONTROLLER/, DIR/comparison.json holds the table; "
+                         "rerunning the same command resumes, a larger N extends (slew, slew3d, track; DIR defaults "
+                         "to runs/compare-NAME-FAMILY; --set then takes campaign keys: scenario.controller.K=...)")
+    sp.add_argument("--stress", metavar="FAMILY",
+                    help="with --samples: the stress family, a campaign file of scenarios/configs/stress/ (default "
+                         "nominal; docs/comparison.md describes each: " + ", ".join(STRESS_FAMILIES) + ")")
+    sp.add_argument("--workers", type=int, metavar="W", help="with --samples: parallel worker processes (default 1)")
+    sp.add_argument("--batch", type=int, metavar="B",
+                    help=f"with --samples: samples simulated together in one model (default {DEFAULT_BATCH})")
     sp.set_defaults(func=cmd_compare)
 
     sp = sub.add_parser("paper", help="run both paper examples and print their tables",

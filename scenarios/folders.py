@@ -2,8 +2,8 @@
 
 * :func:`target_path` turns ``--out`` into the folder's absolute path, refusing what can never be a folder
   (an empty name, the root, a file, a path under a file) before anything runs.
-* :func:`folder_kind` says what a folder holds: nothing, a pptc ``run``, ``compare`` or ``montecarlo``
-  folder, or something else (refused unless ``--force``).
+* :func:`folder_kind` says what a folder holds: nothing, a pptc ``run``, ``compare``, ``compare-montecarlo`` or
+  ``montecarlo`` folder, or something else (refused unless ``--force``).
 * :class:`FolderLock` is an advisory ``flock`` on the sibling ``.NAME.lock``: a second pptc writing the
   same folder is refused and told who holds it. The lock file stays (deleting it would let two writers
   lock two different files).
@@ -12,7 +12,8 @@
   renames, with a moment where neither exists), then deletes the old one. A reader sees the old run or
   the new one, never a mix, and no file of the old run survives. A run killed outright leaves its hidden
   sibling, which the next writer of that folder removes.
-* :func:`campaign_folder` locks a campaign folder, which grows in place (append-only ``samples.jsonl``).
+* :func:`campaign_folder` locks a campaign folder, which grows in place (append-only ``samples.jsonl``), or a
+  comparison over dispersed samples (``compare-montecarlo``: one campaign folder per controller inside).
 
 Every OS error here is a :class:`FolderError` ("cannot write PATH: reason"), which the command line
 reports as bad input (exit 2).
@@ -37,7 +38,7 @@ from scenarios.signals import INTERRUPTS
 __all__ = ["KINDS", "UMASK", "FolderError", "FolderLock", "campaign_folder", "folder_kind", "read_json",
            "replace_with_empty", "run_folder", "target_path"]
 
-KINDS = ("run", "compare", "montecarlo", "montecarlo-sample")
+KINDS = ("run", "compare", "compare-montecarlo", "montecarlo", "montecarlo-sample")
 STAGING = ".pptc-"  # the infix of a run's temporary sibling: .NAME.pptc-XXXXXX
 UMASK = os.umask(0)  # read once (setting it is the only way to read it): the modes new files and folders get
 os.umask(UMASK)
@@ -99,7 +100,7 @@ def folder_kind(path: Path) -> tuple[str, str]:
     if "samples.jsonl" in names:
         return "montecarlo", ""
     if "comparison.json" in names:
-        return "compare", ""
+        return _comparison_kind(path / "comparison.json"), ""
     if "summary.json" not in names:
         return "foreign", f"it holds {len(names)} {'entry' if len(names) == 1 else 'entries'} and no summary.json"
     try:
@@ -114,6 +115,15 @@ def folder_kind(path: Path) -> tuple[str, str]:
     if kind is None and "scenario" in summary and "status" in summary:
         return "run", ""  # written before folders had a kind
     return "foreign", f"its summary.json is of kind {kind!r}" if kind is not None else "its summary.json is not pptc's"
+
+
+def _comparison_kind(path: Path) -> str:
+    """``compare-montecarlo`` for a comparison over dispersed samples (which grows in place), else ``compare``."""
+    try:
+        held = read_json(path)
+    except FolderError:
+        return "compare"
+    return "compare-montecarlo" if isinstance(held, dict) and held.get("kind") == "compare-montecarlo" else "compare"
 
 
 def _check_kind(path: Path, shown: str, kind: str, force: bool) -> str:
@@ -250,13 +260,14 @@ def replace_with_empty(path: Path) -> None:
 
 
 @contextlib.contextmanager
-def campaign_folder(out: str, *, force: bool, command: str) -> Iterator[Path]:
-    """Lock a campaign folder (which grows in place) and yield its path (the campaign creates it once its own
-    checks pass); a folder of another kind is refused, or with ``force`` replaced by an empty one."""
+def campaign_folder(out: str, *, force: bool, command: str, kind: str = "montecarlo") -> Iterator[Path]:
+    """Lock a campaign folder (``montecarlo``, or ``compare-montecarlo``: both grow in place) and yield its path (the
+    campaign creates it once its own checks pass); a folder of another kind is refused, or with ``force`` replaced
+    by an empty one."""
     path = target_path(out)
     with FolderLock(path, command):
-        held = _check_kind(path, out, "montecarlo", force)
-        if force and held not in ("absent", "empty", "montecarlo"):
+        held = _check_kind(path, out, kind, force)
+        if force and held not in ("absent", "empty", kind):
             replace_with_empty(path)
         try:
             _sweep(path)

@@ -1,0 +1,287 @@
+"""A comparison campaign (``pptc compare NAME --samples N --stress FAMILY``): every attitude controller over the
+same dispersed samples, one table (docs/comparison.md).
+
+Each controller runs the same campaign (same scenario, stress family, seed and samples: sample i of seed S is
+drawn from ``SeedSequence(S, spawn_key=(i, group))`` whatever the controller) into its own campaign folder
+``DIR/CONTROLLER/`` (config.toml, the append-only samples.jsonl, summary.json), so a comparison resumes like a
+campaign. ``DIR/comparison.json`` holds what the table shows, per controller, computed from the rows:
+
+* the pass rate with its one-sided 95 % Clopper–Pearson lower bound;
+* the navigated funnel margin (the one the funnel laws keep) at its worst and at p1, and the true one at its worst;
+* the true pointing error after T at p99 and at its worst; the time to stay below the precision at p50 and p99;
+* the applied peak torque (p50, worst), the largest commanded one, the fraction of the run at the torque limit
+  (mean, worst), the torque's total variation (p50, p99).
+
+A sample whose run stopped before its end (a funnel law stops at its breach: the barrier has no value outside
+the funnel, so the law has no output to go on with; or the state went non-finite) counts as an infinite error
+after T and an infinite settle time, so a percentile over it says so instead of being computed over the
+survivors only.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pptc.status import Status
+from scenarios.campaign.config import CAMPAIGN_TYPES, CampaignError, MonteCarloConfig, resolve_campaign
+from scenarios.campaign.folder import check_campaign, check_folder, read_rows, run_campaign
+from scenarios.campaign.statistics import lower_bound, percents
+from scenarios.config import ConfigError
+from scenarios.runfolder import atomic_write_bytes, jsonable
+from scenarios.signals import INTERRUPTS
+from scenarios.tables import Column, render
+
+__all__ = ["CONTROLLERS", "STRESS_DIR", "ComparisonPlan", "comparison_table", "families", "family_file",
+           "plan_comparison", "run_comparison", "summarize_comparison"]
+
+STRESS_DIR = Path(__file__).resolve().parents[1] / "configs" / "stress"
+CONTROLLERS = ("pptc", "mrp-feedback", "dsc", "ppc-exp")  # the attitude controllers, in the table's order
+KIND = "compare-montecarlo"
+FILE = "comparison.json"
+
+
+def families() -> list[str]:
+    """The stress families: the files of ``scenarios/configs/stress`` (``FAMILY.toml``, or ``FAMILY-NAME.toml``
+    for a family whose values depend on the scenario NAME)."""
+    names = set()
+    for path in STRESS_DIR.glob("*.toml"):
+        stem = path.stem
+        for scenario in CAMPAIGN_TYPES:
+            if stem.endswith(f"-{scenario}"):
+                stem = stem.removesuffix(f"-{scenario}")
+                break
+        names.add(stem)
+    return sorted(names)
+
+
+def family_file(family: str, name: str) -> Path:
+    """The campaign file of stress family ``family`` on scenario ``name`` (ConfigError naming what exists)."""
+    for path in (STRESS_DIR / f"{family}-{name}.toml", STRESS_DIR / f"{family}.toml"):
+        if path.is_file():
+            return path
+    known = families()
+    if family in known:
+        have = sorted(p.stem.removeprefix(f"{family}-") for p in STRESS_DIR.glob(f"{family}-*.toml"))
+        raise ConfigError(f"--stress {family!r} has no file for scenario {name!r} (it has one for: {', '.join(have)})")
+    raise ConfigError(f"--stress {family!r} is not a stress family; available: {', '.join(known)}")
+
+
+@dataclass(frozen=True)
+class ComparisonPlan:
+    """What a comparison runs: one campaign per controller (identical but for ``scenario.controller.kind``), and
+    the controllers whose checks refused the campaign, with why."""
+
+    name: str
+    family: str  # the stress family, or "file" for a --config campaign file
+    source: str  # the campaign file the campaigns were read from
+    campaigns: dict[str, MonteCarloConfig]
+    refused: dict[str, str]
+
+    @property
+    def samples(self) -> int:
+        return next(iter(self.campaigns.values())).samples
+
+    @property
+    def seed(self) -> int:
+        return next(iter(self.campaigns.values())).seed
+
+
+def plan_comparison(name: str, family: str | None, config_file: str | None, overrides: list[str],
+                    samples: int | None, seed: int | None, *, workers: int = 1, batch: int = 50) -> ComparisonPlan:
+    """Resolve and check every controller's campaign before anything is written (ConfigError: bad input for every
+    controller; a controller whose own checks refuse it is listed in ``refused``)."""
+    if family is not None and config_file is not None:
+        raise ConfigError("--stress and --config both name the campaign: give one of them")
+    source = Path(config_file) if config_file is not None else family_file(family or "nominal", name)
+    campaigns, refused = {}, {}
+    for kind in CONTROLLERS:
+        try:
+            c = resolve_campaign(name, str(source), [f'scenario.controller.kind="{kind}"', *overrides], samples, seed)
+            check_campaign(c, workers=workers, batch=batch)
+        except (CampaignError, ConfigError) as exc:  # a controller's own check (its funnel, its design rule)
+            refused[kind] = str(exc)
+            continue
+        campaigns[kind] = c
+    if not campaigns:
+        reasons = set(refused.values())
+        if len(reasons) == 1:  # the same for every controller: the input itself
+            raise ConfigError(reasons.pop())
+        raise ConfigError("every controller refuses this campaign: " + "; ".join(f"{k}: {m}" for k, m in refused.items()))
+    return ComparisonPlan(name, "file" if config_file is not None else family or "nominal", str(source), campaigns,
+                          refused)
+
+
+def _identity(plan: ComparisonPlan) -> dict:
+    return {"kind": KIND, "scenario": plan.name, "family": plan.family, "seed": plan.seed,
+            "controllers": list(plan.campaigns), "refused": plan.refused}
+
+
+def _check_resume(plan: ComparisonPlan, out: Path) -> None:
+    """Refuse a folder holding another comparison, or a controller folder holding another campaign, before any
+    controller runs (a mismatch found after the first controller had run would leave a mixed comparison)."""
+    path = out / FILE
+    if path.exists():
+        try:
+            held = json.loads(path.read_bytes())
+        except (OSError, ValueError):
+            raise CampaignError(f"{path} cannot be read; use another --out, or --force to start afresh") from None
+        mine = _identity(plan)
+        diff = [k for k in mine if k != "refused" and held.get(k) != mine[k]]
+        if diff:
+            shown = "; ".join(f"{k}: {held.get(k)!r} there, {mine[k]!r} here" for k in diff)
+            raise CampaignError(f"{out} holds another comparison ({shown}); rerun the same command to resume, or use "
+                                "another --out")
+    for kind, c in plan.campaigns.items():
+        check_folder(plan.name, c, out / kind)
+
+
+def _write(out: Path, comparison: dict) -> None:
+    with INTERRUPTS.held(reraise=False):
+        atomic_write_bytes(out / FILE, (json.dumps(jsonable(comparison), indent=2) + "\n").encode())
+
+
+def run_comparison(plan: ComparisonPlan, out: Path, *, workers: int = 1, batch: int = 50,
+                   say: Callable[[str], None] | None = None, command: str = "") -> dict:
+    """Run (or resume) every controller's campaign into ``out/CONTROLLER`` and write ``out/comparison.json``;
+    returns the comparison (also on disk). An interrupt stops after the running controller's last whole batch."""
+    say = say or (lambda text: None)
+    _check_resume(plan, out)
+    out.mkdir(parents=True, exist_ok=True)
+    base = _identity(plan) | {"source": plan.source, "samples": plan.samples, "command": command}
+    _write(out, base | {"status": Status.RUNNING, "message": "the comparison started and has not finished",
+                        "controllers_done": [], "metrics": {}})
+    statuses = {}
+    for kind, campaign in plan.campaigns.items():
+        say(f"{kind}: {plan.name}, stress {plan.family}, {plan.samples} samples")
+        s = run_campaign(plan.name, campaign, out / kind, workers=workers, batch=batch, command=command,
+                         say=lambda text, k=kind: say(f"  {k} {text}"), checked=True)
+        statuses[kind] = s["status"]
+        if s["status"] == Status.INTERRUPTED or INTERRUPTS.received is not None:
+            break
+    done = all(statuses.get(k) == Status.COMPLETED for k in plan.campaigns)
+    status = Status.COMPLETED if done else Status.INTERRUPTED
+    message = (f"every controller ran all {plan.samples} samples" if done else
+               f"interrupted by {INTERRUPTS.name or 'the user'}; rerun the same command to resume")
+    comparison = base | {"status": status, "message": message, "controllers_done": [k for k, st in statuses.items()
+                                                                                      if st == Status.COMPLETED]}
+    comparison |= summarize_comparison(plan, out)
+    comparison["table"] = comparison_table(comparison)
+    _write(out, comparison)
+    return comparison
+
+
+# ----------------------------------------------------------------------------------------- statistics
+RAN_TO_THE_END = (Status.COMPLETED, Status.TARGET_MISSED)
+
+
+def _finite_or_inf(values: list, ran: list[bool] | None = None) -> np.ndarray:
+    """Metric values of every sample, a missing one (never got there), or one of a run that stopped before its end
+    (``ran`` False), as +inf."""
+    ran = ran or [True] * len(values)
+    return np.array([math.inf if v is None or not r else float(v) for v, r in zip(values, ran, strict=True)],
+                    dtype=float)
+
+
+def _pct(x: np.ndarray, q: float) -> float | None:
+    """The q-th percentile as an observed value ('higher' above the median, 'lower' below: the conservative side,
+    and an infinite value is said as inf, not as the nan an interpolation would give)."""
+    return float(np.percentile(x, q, method="higher" if q >= 50 else "lower")) if x.size else None
+
+
+def _controller_stats(rows: list[dict]) -> dict[str, Any]:
+    n = len(rows)
+    passes = sum(r["pass"] for r in rows)
+    m = {k: [r["metrics"].get(k) for r in rows] for k in (
+        "funnel_margin_min", "true_funnel_margin_min", "max_pointing_error_after_T_deg", "time_below_0p01deg_s",
+        "peak_torque_Nm", "peak_commanded_torque_Nm", "saturated_time_s", "sim_time_s", "torque_total_variation")}
+    margin = np.array([-math.inf if v is None else v for v in m["funnel_margin_min"]], dtype=float)
+    true_margin = np.array([-math.inf if v is None else v for v in m["true_funnel_margin_min"]], dtype=float)
+    ran = [r["status"] in RAN_TO_THE_END for r in rows]
+    err = _finite_or_inf(m["max_pointing_error_after_T_deg"], ran)
+    settle = _finite_or_inf(m["time_below_0p01deg_s"], ran)
+    peak, tv = _finite_or_inf(m["peak_torque_Nm"]), _finite_or_inf(m["torque_total_variation"])
+    cmd = _finite_or_inf(m["peak_commanded_torque_Nm"])
+    at_limit = np.array([(s or 0.0) / t if t else 0.0 for s, t in zip(m["saturated_time_s"], m["sim_time_s"],
+                                                                       strict=True)], dtype=float)
+    statuses: dict[str, int] = {}
+    for r in rows:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    return {
+        "samples": n, "passed": passes, "pass_rate": passes / n if n else None,
+        "pass_rate_lower_95": lower_bound(passes, n), "statuses": statuses,
+        "stopped": len(ran) - sum(ran),
+        "funnel_margin_min": float(margin.min()) if n else None, "funnel_margin_p1": _pct(margin, 1),
+        "true_funnel_margin_min": float(true_margin.min()) if n else None,
+        "error_after_T_p99_deg": _pct(err, 99), "error_after_T_max_deg": float(err.max()) if n else None,
+        "settle_0p01deg_p50_s": _pct(settle, 50), "settle_0p01deg_p99_s": _pct(settle, 99),
+        "peak_torque_p50_Nm": _pct(peak, 50), "peak_torque_max_Nm": float(peak.max()) if n else None,
+        "peak_commanded_torque_max_Nm": float(cmd.max()) if n else None,
+        "time_at_limit_mean": float(at_limit.mean()) if n else None,
+        "time_at_limit_max": float(at_limit.max()) if n else None,
+        "torque_tv_p50_Nm": _pct(tv, 50), "torque_tv_p99_Nm": _pct(tv, 99),
+    }
+
+
+def summarize_comparison(plan: ComparisonPlan, out: Path) -> dict:
+    """Per controller, the statistics of its rows in ``out/CONTROLLER`` (samples < ``plan.samples``), and whether
+    every controller's sample i drew the same parameters (``same_samples``)."""
+    metrics, drawn = {}, {}
+    for kind in plan.campaigns:
+        rows, _ = read_rows(out / kind)
+        chosen = [rows[i] for i in sorted(rows) if i < plan.samples]
+        metrics[kind] = _controller_stats(chosen)
+        drawn[kind] = {r["index"]: r["params"] for r in chosen}
+    first = next(iter(drawn.values()))
+    same = all(d.get(i) == p for d in drawn.values() for i, p in first.items() if i in d)
+    return {"metrics": metrics, "same_samples": same}
+
+
+# ----------------------------------------------------------------------------------------- table
+COLUMNS = (  # (key in the controller's metrics, column name, unit, format; "%": a rate shown in percent)
+    ("pass_rate", "pass", "%", "%"), ("pass_rate_lower_95", "lower95", "%", "%"),
+    ("funnel_margin_min", "margin min", "-", ".3f"), ("funnel_margin_p1", "margin p1", "-", ".3f"),
+    ("error_after_T_p99_deg", "err>T p99", "deg", ".2e"), ("error_after_T_max_deg", "err>T max", "deg", ".2e"),
+    ("settle_0p01deg_p50_s", "settle p50", "s", ".2f"), ("settle_0p01deg_p99_s", "settle p99", "s", ".2f"),
+    ("peak_torque_p50_Nm", "peak τ p50", "N m", ".2f"), ("peak_torque_max_Nm", "peak τ max", "N m", ".2f"),
+    ("time_at_limit_mean", "at limit", "%", "%"), ("torque_tv_p50_Nm", "TV(τ) p50", "N m", ".0f"),
+    ("torque_tv_p99_Nm", "TV(τ) p99", "N m", ".0f"),
+)
+LEGEND = ("pass = the campaign's criteria (the pptc funnel kept and the precision held after T, for every law); "
+          "lower95: the one-sided 95 % Clopper–Pearson lower bound of the pass rate; margin: 1 − |ê|/ρ at its worst "
+          "(ê the navigated error; below 0: outside the funnel); err>T: the true pointing error after T; settle: "
+          "the time from which the error stays below 0.01°; at limit: the share of the run with a torque axis at its "
+          "limit; TV(τ): the torque's total variation. A sample whose run stopped before its end (a funnel law "
+          "stops at its breach) counts as an infinite error and settle time.")
+
+
+def _percent(value: float | None) -> str | None:
+    return None if value is None else percents(value)[0].removesuffix(" %")
+
+
+def comparison_table(comparison: dict) -> str:
+    """The comparison as one table (also rebuilt by ``pptc show`` from comparison.json)."""
+    head = (f"comparison of {comparison['scenario']}, stress {comparison['family']} ({comparison['samples']} samples, "
+            f"seed {comparison['seed']}, the same samples for every controller: "
+            f"{'yes' if comparison.get('same_samples', True) else 'NO'})")
+    columns = [Column("controller"), *(Column(name, unit, "" if fmt == "%" else fmt) for _, name, unit, fmt in COLUMNS)]
+    rows, notes = [], []
+    for kind, s in comparison["metrics"].items():
+        row = [kind]
+        for key, _, _, fmt in COLUMNS:
+            row.append(_percent(s.get(key)) if fmt == "%" else s.get(key))
+        rows.append(row)
+        statuses = ", ".join(f"{k} {v}" for k, v in s["statuses"].items())
+        done = f"{s['samples']} of {comparison['samples']} samples" if s["samples"] < comparison["samples"] else ""
+        notes.append(f"{kind}: {statuses}" + (f"; {done}" if done else "") +
+                     (f"; largest commanded torque {s['peak_commanded_torque_max_Nm']:.3g} N m"
+                      if (s.get("peak_commanded_torque_max_Nm") or 0) > 1.5 * (s.get("peak_torque_max_Nm") or 0) else ""))
+    notes += [f"{k}: refused: {m}" for k, m in comparison.get("refused", {}).items()]
+    return "\n".join([head, render(columns, rows, LEGEND, notes), f"status: {comparison['status']} "
+                      f"({comparison['message']})"])
