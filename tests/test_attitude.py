@@ -461,9 +461,10 @@ def test_raw_star_tracker_samples_break_the_design_rule_and_the_filter_keeps_the
 def test_the_default_slew_meets_its_targets_with_the_flight_grade_sensors():
     """Issue 13's targets on the default slew (5″/40″ star tracker, MEKF): funnel kept, true pointing error
     ≤ 0.01° at every t ≥ T, torque total variation ≤ 3× MRP feedback's with the same navigation, peak ≤ 40 N m
-    and no sample at the limit after T."""
+    and no sample at the limit after T. The MRP feedback of that target is the one of its time (K = 150 N m,
+    P = 400 N m s); the tuning protocol's gains (docs/comparison.md) vary the torque twice as much as pptc."""
     out = run_attitude(SlewConfig(), RunContext(quiet=True, seed=0))
-    mrp_cfg = apply_overrides(SlewConfig(), ['controller.kind="mrp-feedback"'])
+    mrp_cfg = apply_overrides(SlewConfig(), ['controller.kind="mrp-feedback"', "controller.K=150.0", "controller.P=400.0"])
     mrp = run_attitude(mrp_cfg, RunContext(quiet=True, seed=0))
     m = out.metrics
     assert out.status == Status.COMPLETED, out.message

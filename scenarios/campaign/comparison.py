@@ -15,7 +15,8 @@ campaign. ``DIR/comparison.json`` holds what the table shows, per controller, co
 A sample whose run stopped before its end (a funnel law stops at its breach: the barrier has no value outside
 the funnel, so the law has no output to go on with; or the state went non-finite) counts as an infinite error
 after T and an infinite settle time, so a percentile over it says so instead of being computed over the
-survivors only.
+survivors only. comparison.json is strict JSON, so an infinite value is written there as null (the table shows
+it as inf).
 """
 
 from __future__ import annotations
@@ -190,9 +191,14 @@ def _finite_or_inf(values: list, ran: list[bool] | None = None) -> np.ndarray:
 
 
 def _pct(x: np.ndarray, q: float) -> float | None:
-    """The q-th percentile as an observed value ('higher' above the median, 'lower' below: the conservative side,
-    and an infinite value is said as inf, not as the nan an interpolation would give)."""
-    return float(np.percentile(x, q, method="higher" if q >= 50 else "lower")) if x.size else None
+    """The q-th percentile as an observed value, read on the tail's side: for q ≥ 50 the least value that at least
+    q % of the samples do not exceed, below 50 the largest that at least (100 − q) % reach (p99 of 100 samples is
+    the 99th smallest, p1 the 2nd smallest). An infinite value is said as inf, not as an interpolation's nan."""
+    if not x.size:
+        return None
+    if q >= 50:
+        return float(np.percentile(x, q, method="inverted_cdf"))
+    return -float(np.percentile(-x, 100 - q, method="inverted_cdf"))
 
 
 def _controller_stats(rows: list[dict]) -> dict[str, Any]:
@@ -253,12 +259,14 @@ COLUMNS = (  # (key in the controller's metrics, column name, unit, format; "%":
     ("time_at_limit_mean", "at limit", "%", "%"), ("torque_tv_p50_Nm", "TV(τ) p50", "N m", ".0f"),
     ("torque_tv_p99_Nm", "TV(τ) p99", "N m", ".0f"),
 )
+INFINITE_AS_NULL = ("error_after_T_p99_deg", "error_after_T_max_deg", "settle_0p01deg_p50_s", "settle_0p01deg_p99_s",
+                    "peak_torque_p50_Nm", "peak_torque_max_Nm", "torque_tv_p50_Nm", "torque_tv_p99_Nm")
 LEGEND = ("pass = the campaign's criteria (the pptc funnel kept and the precision held after T, for every law); "
           "lower95: the one-sided 95 % Clopper–Pearson lower bound of the pass rate; margin: 1 − |ê|/ρ at its worst "
           "(ê the navigated error; below 0: outside the funnel); err>T: the true pointing error after T; settle: "
           "the time from which the error stays below 0.01°; at limit: the share of the run with a torque axis at its "
           "limit; TV(τ): the torque's total variation. A sample whose run stopped before its end (a funnel law "
-          "stops at its breach) counts as an infinite error and settle time.")
+          "stops at its breach) counts as an infinite error and settle time (inf; null in comparison.json).")
 
 
 def _percent(value: float | None) -> str | None:
@@ -275,7 +283,10 @@ def comparison_table(comparison: dict) -> str:
     for kind, s in comparison["metrics"].items():
         row = [kind]
         for key, _, _, fmt in COLUMNS:
-            row.append(_percent(s.get(key)) if fmt == "%" else s.get(key))
+            v = s.get(key)
+            if v is None and key in INFINITE_AS_NULL and s["samples"]:
+                v = math.inf  # comparison.json is strict JSON: an infinite percentile is written as null
+            row.append(_percent(v) if fmt == "%" else v)
         rows.append(row)
         statuses = ", ".join(f"{k} {v}" for k, v in s["statuses"].items())
         done = f"{s['samples']} of {comparison['samples']} samples" if s["samples"] < comparison["samples"] else ""

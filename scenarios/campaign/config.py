@@ -60,8 +60,6 @@ class InertiaDispersion:
 
     def __post_init__(self):
         _check_distribution(self.distribution)
-        if self.non_physical not in ("refuse", "redraw"):
-            raise ValueError(f"non_physical = {self.non_physical!r} is not allowed; allowed: refuse, redraw")
         if len(self.principal_pct) != 3:
             raise ValueError(f"principal_pct = {list(self.principal_pct)!r} must have 3 entries (x, y, z)")
         for i, p in enumerate(self.principal_pct):

@@ -1,0 +1,217 @@
+"""Comparison campaigns (``pptc compare NAME --samples N --stress FAMILY``): the stress families, the same samples
+for every controller, the statistics, resume, bad input; the tuning protocol's MRP gains.
+
+Tiny campaigns (31 s maneuvers, 50 ms control, 3 samples) keep the file near a minute on 2 cores.
+"""
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from pptc.status import Status
+from scenarios.attitude.scenarios import ControllerConfig, SlewConfig, TrackConfig, run_attitude, spacecraft_params
+from scenarios.campaign import CampaignError, draw_sample, read_rows, resolve_campaign
+from scenarios.campaign.comparison import CONTROLLERS, _controller_stats, families, family_file
+from scenarios.cli import STRESS_FAMILIES, main
+from scenarios.config import ConfigError, apply_overrides
+from scenarios.runner import RunContext
+
+TINY = ["scenario.t_final=31.0", "scenario.control.period=0.05"]
+FAMILY_FILES = {f: {n: family_file(f, n) for n in ("slew", "track")} for f in STRESS_FAMILIES}
+
+
+def compare_args(out, *extra, samples=3, family="pulses"):
+    sets = [a for s in TINY for a in ("--set", s)]
+    return ["compare", "slew", "--samples", str(samples), "--stress", family, "--batch", "2", *sets, "--out", str(out),
+            "--quiet", *extra]
+
+
+def test_the_families_in_the_help_are_the_files():
+    assert tuple(families()) == STRESS_FAMILIES
+
+
+@pytest.mark.parametrize("family", STRESS_FAMILIES)
+def test_every_family_is_a_documented_campaign_for_slew_and_track(family):
+    """Each family file is commented, holds only keys of the campaign, and resolves for both maneuvers."""
+    for name, path in FAMILY_FILES[family].items():
+        text = path.read_text()
+        assert text.startswith(f'# Stress family "{family}"') and "docs/comparison.md" in text.splitlines()[0]
+        tomllib.loads(text)
+        resolve_campaign(name, str(path), [], 2, None)  # unknown keys would be a ConfigError
+
+
+def test_the_families_change_what_they_say():
+    slew = {f: resolve_campaign("slew", str(FAMILY_FILES[f]["slew"]), [], 2, None) for f in STRESS_FAMILIES}
+    base = resolve_campaign("slew", None, [], 2, None)
+    assert slew["nominal"] == base
+    ini = slew["initial"].dispersion.initial
+    rho_0 = slew["initial"].scenario.controller.rho_0_deg
+    assert ini.distribution == "uniform" and ini.attitude_bound_deg == pytest.approx(0.9 * rho_0)
+    inert = slew["inertia"].dispersion
+    assert inert.inertia.principal_pct == (25.0,) * 3 and inert.inertia.products_pct > 0.0
+    assert inert.panels.stiffness_pct == 50.0
+    pulses = slew["pulses"].dispersion.pulses
+    assert pulses.count == 1 and pulses.window == "after_T"
+    nominal, noisy = (spacecraft_params(c.scenario, 0).sensors for c in (base, slew["sensors-2x"]))
+    for part, keys in (("star_tracker", ("cross_boresight_std", "about_boresight_std")),
+                       ("gyro", ("angle_random_walk", "rate_random_walk"))):
+        for k in keys:
+            assert getattr(getattr(noisy, part), k) == pytest.approx(2.0 * getattr(getattr(nominal, part), k), rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["slew", "track"])
+def test_the_torque_limit_family_is_below_what_the_maneuver_needs(name):
+    """Measured: the nominal maneuver with pptc peaks above the family's limit (by more than 10 %)."""
+    cfg_type = SlewConfig if name == "slew" else TrackConfig
+    cfg = apply_overrides(cfg_type(), ["t_final=31.0", "control.period=0.05"])
+    need = run_attitude(cfg, RunContext(quiet=True)).metrics["peak_torque_Nm"]
+    limited = resolve_campaign(name, str(FAMILY_FILES["torque-limit"][name]), [], 2, None)
+    limit = max(spacecraft_params(limited.scenario, 0).actuator.torque_limit)
+    assert limit < 0.9 * need
+
+
+def test_the_mrp_gains_follow_the_tuning_protocol():
+    """K = 4 ς_z1 ς_z2 J0_zz and P = (ς_z1 + ς_z2) J0_zz: MRP feedback's linearised z axis has the poles −ς_z."""
+    c = ControllerConfig()
+    J_zz = spacecraft_params(SlewConfig(), 0).locked_inertia_B[2, 2]
+    s1, s2 = c.varsigma_z
+    assert c.K == pytest.approx(4.0 * s1 * s2 * J_zz, rel=1e-3) and c.P == pytest.approx((s1 + s2) * J_zz, rel=1e-3)
+    assert c.dsc_k == c.varsigma_z
+    poles = np.roots([J_zz, c.P, c.K / 4.0])  # J θ̈ + P θ̇ + (K/4) θ = 0 (σ ≈ θ/4)
+    assert np.allclose(sorted(-poles.real), [s1, s2], rtol=2e-3)
+
+
+def test_redraw_keeps_the_rigid_draws_and_replaces_the_others():
+    wide = ["dispersion.inertia.principal_pct=[25.0, 25.0, 25.0]", "dispersion.inertia.products_pct=10.0"]
+    refuse = resolve_campaign("slew", None, TINY + wide, 300, None)
+    redraw = resolve_campaign("slew", None, TINY + wide + ['dispersion.inertia.non_physical="redraw"'], 300, None)
+    redrawn = 0
+    for i in range(300):
+        new = draw_sample(redraw, i)
+        J = np.array(new.params.hub.inertia_B)
+        d = np.linalg.eigvalsh(J)
+        assert d.min() > 0 and 2 * d.max() <= d.sum()  # a rigid body: positive definite, triangle inequality
+        try:
+            old = draw_sample(refuse, i)
+        except CampaignError as exc:
+            assert "non-physical hub" in str(exc) and new.drawn["hub_redraws"] >= 1
+            redrawn += 1
+            continue
+        assert new.drawn["hub_redraws"] == 0 and old.params == new.params  # the same stream, the same draw
+    assert redrawn >= 1
+    with pytest.raises(ConfigError, match=r"dispersion.inertia.non_physical = 'maybe' is not allowed; allowed: one of 'refuse', 'redraw'"):
+        resolve_campaign("slew", None, ['dispersion.inertia.non_physical="maybe"'], 2, None)
+
+
+def test_stats_count_a_stopped_run_as_an_infinite_error():
+    def row(status, err, settle, margin, passed):
+        return {"status": status, "pass": passed, "metrics": {
+            "funnel_margin_min": margin, "true_funnel_margin_min": margin, "max_pointing_error_after_T_deg": err,
+            "time_below_0p01deg_s": settle, "peak_torque_Nm": 20.0, "peak_commanded_torque_Nm": 20.0,
+            "saturated_time_s": 6.0, "sim_time_s": 60.0, "torque_total_variation": 100.0}}
+
+    rows = [row(Status.COMPLETED, 1e-3, 24.0, 0.5, True)] * 98 + [row(Status.TARGET_MISSED, 0.02, None, 0.4, False),
+                                                                   row(Status.FUNNEL_BREACHED, 2e-3, 24.0, -0.1, False)]
+    s = _controller_stats(rows)
+    assert s["samples"] == 100 and s["passed"] == 98 and s["stopped"] == 1
+    assert s["error_after_T_max_deg"] == math.inf and s["error_after_T_p99_deg"] == 0.02
+    assert s["settle_0p01deg_p99_s"] == math.inf and s["settle_0p01deg_p50_s"] == 24.0
+    assert s["funnel_margin_min"] == -0.1 and s["funnel_margin_p1"] == 0.4
+    assert s["time_at_limit_mean"] == pytest.approx(0.1)
+    assert 0.93 < s["pass_rate_lower_95"] < 0.98  # Clopper–Pearson, 98/100: 0.9384
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cmp") / "pulses"
+    assert main(compare_args(out)) == 0
+    return out
+
+
+def test_every_controller_runs_the_same_samples(compared):
+    c = json.loads((compared / "comparison.json").read_text())
+    assert c["kind"] == "compare-montecarlo" and c["status"] == "completed" and c["same_samples"]
+    assert list(c["metrics"]) == list(CONTROLLERS)
+    rows = {k: read_rows(compared / k)[0] for k in CONTROLLERS}
+    for i in range(3):
+        params = [rows[k][i]["params"] for k in CONTROLLERS]
+        assert all(p == params[0] for p in params) and "pulse0_torque_Nm" in params[0]
+    for k in CONTROLLERS:  # the table's counts, recounted from the rows
+        m = c["metrics"][k]
+        assert m["samples"] == 3 and m["passed"] == sum(r["pass"] for r in rows[k].values())
+        errs = [r["metrics"]["max_pointing_error_after_T_deg"] for r in rows[k].values()]
+        stopped = [r["status"] not in ("completed", "target_missed") for r in rows[k].values()]
+        worst = max(math.inf if s or e is None else e for e, s in zip(errs, stopped, strict=True))
+        assert m["error_after_T_max_deg"] == (None if worst == math.inf else worst)  # strict JSON: inf as null
+        assert m["peak_torque_max_Nm"] == max(r["metrics"]["peak_torque_Nm"] for r in rows[k].values())
+
+
+def test_show_prints_the_table_and_a_rerun_resumes(compared, capsys):
+    before = {k: (compared / k / "samples.jsonl").read_bytes() for k in CONTROLLERS}
+    assert main(compare_args(compared)) == 0  # nothing left to run
+    assert {k: (compared / k / "samples.jsonl").read_bytes() for k in CONTROLLERS} == before
+    capsys.readouterr()
+    assert main(["show", str(compared)]) == 0
+    shown = capsys.readouterr().out
+    assert "comparison of slew, stress pulses (3 samples, seed 0, the same samples for every controller: yes)" in shown
+    for k in CONTROLLERS:
+        assert f"\n{k} " in shown
+    lines = shown.splitlines()
+    head = next(i for i, line in enumerate(lines) if line.startswith("controller "))
+    assert len({len(line) for line in lines[head:head + 2 + len(CONTROLLERS)]}) == 1  # aligned
+
+
+def test_a_comparison_extends_and_refuses_another_in_its_folder(compared, tmp_path, capsys):
+    import shutil
+
+    out = tmp_path / "grow"
+    shutil.copytree(compared, out)
+    assert main(compare_args(out, samples=4)) == 0
+    c = json.loads((out / "comparison.json").read_text())
+    assert all(m["samples"] == 4 for m in c["metrics"].values())
+    capsys.readouterr()
+    before = sorted(p.name for p in out.rglob("*"))
+    assert main(compare_args(out, family="initial")) == 2
+    assert "holds another comparison (family: 'pulses' there, 'initial' here)" in capsys.readouterr().err
+    assert sorted(p.name for p in out.rglob("*")) == before
+    assert main(compare_args(out, "--set", "dispersion.pulses.count=2")) == 2  # a controller folder differs
+    assert "holds a different campaign" in capsys.readouterr().err
+    assert main(compare_args(out, "--force", family="initial")) == 0  # --force starts afresh
+    assert json.loads((out / "comparison.json").read_text())["family"] == "initial"
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--stress", "nominal"], "--stress needs --samples N"),
+    (["--workers", "2"], "--workers needs --samples N"),
+    (["--samples", "3", "--stress", "bogus"], "--stress 'bogus' is not a stress family; available: inertia, initial"),
+    (["--samples", "0"], "--samples 0: must be an integer >= 1"),
+    (["--samples", "3", "--workers", "0"], "--workers 0: must be an integer >= 1"),
+    (["--samples", "3", "--no-record"], "--no-record: a comparison over dispersed samples writes no recording"),
+    (["--samples", "3", "--stress", "pulses", "--config", "x.toml"], "--stress and --config both name the campaign"),
+    (["--samples", "3", "--set", "dispersion.pulses.count=-1"], "dispersion.pulses"),
+    (["--samples", "3", "--set", "scenario.controller.K=-5.0"], "K"),
+])
+def test_bad_comparison_input_names_the_option_and_writes_nothing(tmp_path, capsys, args, words):
+    out = tmp_path / "bad"
+    assert main(["compare", "slew", *args, "--out", str(out), "--quiet"]) == 2
+    assert words in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_slew3d_has_no_torque_limit_family_and_says_which_do(tmp_path, capsys):
+    assert main(["compare", "slew3d", "--samples", "2", "--stress", "torque-limit", "--out", str(tmp_path / "x")]) == 2
+    assert "has no file for scenario 'slew3d' (it has one for: slew, track)" in capsys.readouterr().err
+
+
+def test_a_controller_refused_by_its_own_check_is_listed_and_the_others_run(tmp_path, capsys):
+    """An initial error beyond ρ₀ is refused by the funnel laws (the barrier needs |e(0)| < ρ₀), not by the others."""
+    out = tmp_path / "wide"
+    extra = ["--set", 'dispersion.initial.distribution="uniform"', "--set", "dispersion.initial.attitude_deg=1.5"]
+    assert main(compare_args(out, *extra, samples=2, family="nominal")) == 0
+    c = json.loads((out / "comparison.json").read_text())
+    assert set(c["refused"]) == {"pptc", "ppc-exp"} and list(c["metrics"]) == ["mrp-feedback", "dsc"]
+    assert "the barrier needs |e(0)| < rho_0" in c["refused"]["pptc"]
+    assert "pptc: refused:" in c["table"]
