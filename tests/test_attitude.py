@@ -141,9 +141,10 @@ GOLDEN = json.loads((DATA / "attitude_b4fef0c.json").read_text())["runs"]
 HISTORY = np.load(DATA / "attitude_b4fef0c.npz")
 SCENARIOS = {"slew": SlewConfig, "slew3d": Slew3DConfig, "track": TrackConfig}
 KINDS = ("pptc", "mrp-feedback", "dsc", "ppc-exp")
-# the design and sensors of the stored results: ideal sensors, ρ_T = 0.005°, inner-loop gains 3 /s
+# the design and sensors of the stored results: ideal sensors, ρ_T = 0.005°, inner-loop gains 3 /s, MRP feedback's
+# gains before the tuning protocol (K = 150 N m, P = 400 N m s)
 STORED = ['navigation.kind="ideal"', "controller.rho_T_deg=0.005", "controller.varsigma_z=[0.6, 3.0]",
-          "controller.dsc_k=[0.6, 3.0]"]
+          "controller.dsc_k=[0.6, 3.0]", "controller.K=150.0", "controller.P=400.0"]
 
 
 def _compare(key: str, out, rel: float = 1e-6, rad: float = 1e-9) -> None:
@@ -464,7 +465,8 @@ def test_the_default_slew_meets_its_targets_with_the_flight_grade_sensors():
     and no sample at the limit after T. The MRP feedback of that target is the one of its time (K = 150 N m,
     P = 400 N m s); the tuning protocol's gains (docs/comparison.md) vary the torque twice as much as pptc."""
     out = run_attitude(SlewConfig(), RunContext(quiet=True, seed=0))
-    mrp_cfg = apply_overrides(SlewConfig(), ['controller.kind="mrp-feedback"', "controller.K=150.0", "controller.P=400.0"])
+    mrp_cfg = apply_overrides(SlewConfig(), ['controller.kind="mrp-feedback"', "controller.K=150.0",
+                                             "controller.P=400.0"])
     mrp = run_attitude(mrp_cfg, RunContext(quiet=True, seed=0))
     m = out.metrics
     assert out.status == Status.COMPLETED, out.message

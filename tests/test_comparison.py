@@ -12,7 +12,14 @@ import numpy as np
 import pytest
 
 from pptc.status import Status
-from scenarios.attitude.scenarios import ControllerConfig, SlewConfig, TrackConfig, run_attitude, spacecraft_params
+from scenarios.attitude.scenarios import (
+    ControllerConfig,
+    Slew3DConfig,
+    SlewConfig,
+    TrackConfig,
+    run_attitude,
+    spacecraft_params,
+)
 from scenarios.campaign import CampaignError, draw_sample, read_rows, resolve_campaign
 from scenarios.campaign.comparison import CONTROLLERS, _controller_stats, families, family_file
 from scenarios.cli import STRESS_FAMILIES, main
@@ -20,7 +27,7 @@ from scenarios.config import ConfigError, apply_overrides
 from scenarios.runner import RunContext
 
 TINY = ["scenario.t_final=31.0", "scenario.control.period=0.05"]
-FAMILY_FILES = {f: {n: family_file(f, n) for n in ("slew", "track")} for f in STRESS_FAMILIES}
+FAMILY_FILES = {f: {n: family_file(f, n) for n in ("slew", "slew3d", "track")} for f in STRESS_FAMILIES}
 
 
 def compare_args(out, *extra, samples=3, family="pulses"):
@@ -35,7 +42,7 @@ def test_the_families_in_the_help_are_the_files():
 
 @pytest.mark.parametrize("family", STRESS_FAMILIES)
 def test_every_family_is_a_documented_campaign_for_slew_and_track(family):
-    """Each family file is commented, holds only keys of the campaign, and resolves for both maneuvers."""
+    """Each family file is commented, holds only keys of the campaign, and resolves for every maneuver."""
     for name, path in FAMILY_FILES[family].items():
         text = path.read_text()
         assert text.startswith(f'# Stress family "{family}"') and "docs/comparison.md" in text.splitlines()[0]
@@ -59,14 +66,15 @@ def test_the_families_change_what_they_say():
     for part, keys in (("star_tracker", ("cross_boresight_std", "about_boresight_std")),
                        ("gyro", ("angle_random_walk", "rate_random_walk"))):
         for k in keys:
-            assert getattr(getattr(noisy, part), k) == pytest.approx(2.0 * getattr(getattr(nominal, part), k), rel=1e-12)
+            want = 2.0 * getattr(getattr(nominal, part), k)
+            assert getattr(getattr(noisy, part), k) == pytest.approx(want, rel=1e-12)
 
 
-@pytest.mark.parametrize("name", ["slew", "track"])
+@pytest.mark.parametrize("name", ["slew", "slew3d", "track"])
 def test_the_torque_limit_family_is_below_what_the_maneuver_needs(name):
     """Measured: the nominal maneuver with pptc peaks above the family's limit (by more than 10 %)."""
-    cfg_type = SlewConfig if name == "slew" else TrackConfig
-    cfg = apply_overrides(cfg_type(), ["t_final=31.0", "control.period=0.05"])
+    cfg_type = {"slew": SlewConfig, "slew3d": Slew3DConfig, "track": TrackConfig}[name]
+    cfg = apply_overrides(cfg_type(), [f"t_final={cfg_type().controller.T + 1.0}", "control.period=0.05"])
     need = run_attitude(cfg, RunContext(quiet=True)).metrics["peak_torque_Nm"]
     limited = resolve_campaign(name, str(FAMILY_FILES["torque-limit"][name]), [], 2, None)
     limit = max(spacecraft_params(limited.scenario, 0).actuator.torque_limit)
@@ -102,7 +110,8 @@ def test_redraw_keeps_the_rigid_draws_and_replaces_the_others():
             continue
         assert new.drawn["hub_redraws"] == 0 and old.params == new.params  # the same stream, the same draw
     assert redrawn >= 1
-    with pytest.raises(ConfigError, match=r"dispersion.inertia.non_physical = 'maybe' is not allowed; allowed: one of 'refuse', 'redraw'"):
+    with pytest.raises(ConfigError, match=r"dispersion.inertia.non_physical = 'maybe' is not allowed; "
+                                          r"allowed: one of 'refuse', 'redraw'"):
         resolve_campaign("slew", None, ['dispersion.inertia.non_physical="maybe"'], 2, None)
 
 
@@ -201,9 +210,14 @@ def test_bad_comparison_input_names_the_option_and_writes_nothing(tmp_path, caps
     assert not out.exists()
 
 
-def test_slew3d_has_no_torque_limit_family_and_says_which_do(tmp_path, capsys):
-    assert main(["compare", "slew3d", "--samples", "2", "--stress", "torque-limit", "--out", str(tmp_path / "x")]) == 2
-    assert "has no file for scenario 'slew3d' (it has one for: slew, track)" in capsys.readouterr().err
+def test_a_family_without_a_file_for_the_scenario_says_which_it_has(tmp_path, monkeypatch, capsys):
+    from scenarios.campaign import comparison
+
+    (tmp_path / "only-slew.toml").write_text('# Stress family "only" (docs/comparison.md)\n')
+    monkeypatch.setattr(comparison, "STRESS_DIR", tmp_path)
+    assert main(["compare", "track", "--samples", "2", "--stress", "only", "--out", str(tmp_path / "x")]) == 2
+    assert "--stress 'only' has no file for scenario 'track' (it has one for: slew)" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
 
 
 def test_a_controller_refused_by_its_own_check_is_listed_and_the_others_run(tmp_path, capsys):

@@ -114,7 +114,8 @@ def plan_comparison(name: str, family: str | None, config_file: str | None, over
         reasons = set(refused.values())
         if len(reasons) == 1:  # the same for every controller: the input itself
             raise ConfigError(reasons.pop())
-        raise ConfigError("every controller refuses this campaign: " + "; ".join(f"{k}: {m}" for k, m in refused.items()))
+        raise ConfigError("every controller refuses this campaign: "
+                          + "; ".join(f"{k}: {m}" for k, m in refused.items()))
     return ComparisonPlan(name, "file" if config_file is not None else family or "nominal", str(source), campaigns,
                           refused)
 
@@ -290,9 +291,9 @@ def comparison_table(comparison: dict) -> str:
         rows.append(row)
         statuses = ", ".join(f"{k} {v}" for k, v in s["statuses"].items())
         done = f"{s['samples']} of {comparison['samples']} samples" if s["samples"] < comparison["samples"] else ""
+        cmd, applied = s.get("peak_commanded_torque_max_Nm") or 0.0, s.get("peak_torque_max_Nm") or 0.0
         notes.append(f"{kind}: {statuses}" + (f"; {done}" if done else "") +
-                     (f"; largest commanded torque {s['peak_commanded_torque_max_Nm']:.3g} N m"
-                      if (s.get("peak_commanded_torque_max_Nm") or 0) > 1.5 * (s.get("peak_torque_max_Nm") or 0) else ""))
+                     (f"; largest commanded torque {cmd:.3g} N m" if cmd > 1.5 * applied else ""))
     notes += [f"{k}: refused: {m}" for k, m in comparison.get("refused", {}).items()]
     return "\n".join([head, render(columns, rows, LEGEND, notes), f"status: {comparison['status']} "
                       f"({comparison['message']})"])

@@ -82,10 +82,11 @@ def _draw_hub(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, 
     drawn from the dispersion restricted to rigid bodies (``hub_redraws`` says how many draws were refused)."""
     inert = campaign.dispersion.inertia
     rng = _rng(campaign.seed, index, _STREAM_INERTIA)
-    for redraws in range(MAX_REDRAWS):
+    redraws = 0
+    J, hub, why = _hub_from(nominal, inert, _deviates(rng, inert.distribution, 6))
+    while hub is None and inert.non_physical == "redraw" and redraws < MAX_REDRAWS - 1:
+        redraws += 1
         J, hub, why = _hub_from(nominal, inert, _deviates(rng, inert.distribution, 6))
-        if hub is not None or inert.non_physical == "refuse":
-            break
     if hub is None:
         tried = f" in {MAX_REDRAWS} draws" if inert.non_physical == "redraw" else ""
         raise CampaignError(
