@@ -573,11 +573,11 @@ def _compare_description() -> str:
             "timeseries.npz, recording.rrd) and DIR/comparison.json, and prints one table (DIR defaults to "
             "runs/compare-NAME). Exit code 0 = every controller that ran reached its end time (a missed target "
             "shows in the table), 1 = one of them breached its funnel, went non-finite or failed, 2 = bad input "
-            "(nothing run: also when every controller refuses), 130 = interrupted. With --samples N: every "
-            "controller over the same N dispersed samples (the campaign of `pptc montecarlo NAME`, or a stress "
-            "family: --stress), one table of pass rates with their 95 % lower bounds, margins, errors after T, "
-            "settle times and torques; exit code 0 = every controller that was not refused ran every sample (failing samples are the result, "
-            "not an error), 2 = bad input, 130 = interrupted (rerun the same command to resume).")
+            "(nothing run: also when every controller refuses), 130 = interrupted. With --samples N: every controller"
+            " over the same N dispersed samples (the campaign of `pptc montecarlo NAME`, or a stress family: "
+            "--stress), one table of pass rates with their 95 % lower bounds, margins, errors after T, settle times "
+            "and torques; exit code 0 = every controller that was not refused ran every sample (failing samples are "
+            "the result, not an error), 2 = bad input, 130 = interrupted (rerun the same command to resume).")
 
 
 def _run_options(sp, single: bool) -> None:
