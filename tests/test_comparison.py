@@ -4,12 +4,19 @@ for every controller, the statistics, resume, bad input; the tuning protocol's M
 Tiny campaigns (31 s maneuvers, 50 ms control, 3 samples) keep the file near a minute on 2 cores.
 """
 
+import contextlib
+import io
 import json
 import math
+import shutil
+import tempfile
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from pptc.status import Status
 from scenarios.attitude.scenarios import (
@@ -196,6 +203,8 @@ def test_a_comparison_extends_and_refuses_another_in_its_folder(compared, tmp_pa
     (["--stress", "nominal"], "--stress needs --samples N"),
     (["--workers", "2"], "--workers needs --samples N"),
     (["--samples", "3", "--stress", "bogus"], "--stress 'bogus' is not a stress family; available: inertia, initial"),
+    (["--samples", "3", "--stress", "../slew"], "--stress '../slew' is not a stress family"),
+    (["--samples", "3", "--stress", "torque-limit-slew"], "--stress 'torque-limit-slew' is not a stress family"),
     (["--samples", "0"], "--samples 0: must be an integer >= 1"),
     (["--samples", "3", "--workers", "0"], "--workers 0: must be an integer >= 1"),
     (["--samples", "3", "--no-record"], "--no-record: a comparison over dispersed samples writes no recording"),
@@ -229,3 +238,44 @@ def test_a_controller_refused_by_its_own_check_is_listed_and_the_others_run(tmp_
     assert set(c["refused"]) == {"pptc", "ppc-exp"} and list(c["metrics"]) == ["mrp-feedback", "dsc"]
     assert "the barrier needs |e(0)| < rho_0" in c["refused"]["pptc"]
     assert "pptc: refused:" in c["table"]
+
+
+HOSTILE_NUMBERS = ["0", "-1", "1.5", "nan", "1e9", "", "x", "2", "1"]
+HOSTILE_FAMILIES = ["nominal", "pulses", "bogus", "", "../slew", "nominal.toml", "torque-limit-slew", "/etc/passwd",
+                    "\u00e9", "-", "--samples"]
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(samples=st.sampled_from(HOSTILE_NUMBERS), workers=st.sampled_from(HOSTILE_NUMBERS),
+       batch=st.sampled_from(HOSTILE_NUMBERS), family=st.one_of(st.sampled_from(HOSTILE_FAMILIES), st.text(max_size=8)),
+       existing=st.sampled_from(["none", "foreign"]))
+def test_hostile_comparison_options_never_crash_and_never_half_write(samples, workers, batch, family, existing):
+    """Whatever is given for --samples, --workers, --batch and --stress: exit 0, 2 or 130, no traceback, a refused
+    command leaves its folder as it was; a foreign folder is never replaced."""
+    root = Path(tempfile.mkdtemp(prefix="pptc-cmp-prop-"))
+    try:
+        out = root / "out"
+        if existing == "foreign":
+            out.mkdir()
+            (out / "notes.txt").write_text("mine")
+        before = sorted(p.name for p in root.rglob("*"))
+        sets = [a for s in TINY for a in ("--set", s)]
+        args = ["compare", "slew", f"--samples={samples}", f"--workers={workers}", f"--batch={batch}",
+                f"--stress={family}", *sets, "--out", str(out), "--quiet"]
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            try:
+                code = main(args)
+            except SystemExit as exc:  # argparse: a value that is no integer
+                code = exc.code
+        assert code in (0, 2, 130), (code, args, err.getvalue())
+        assert "Traceback" not in err.getvalue(), err.getvalue()
+        if existing == "foreign":
+            assert code == 2
+        if code == 2:
+            assert sorted(p.name for p in root.rglob("*")) == before, args
+        else:
+            assert json.loads((out / "comparison.json").read_text())["status"] == "completed"
+    finally:
+        shutil.rmtree(root, ignore_errors=True)

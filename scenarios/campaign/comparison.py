@@ -64,14 +64,14 @@ def families() -> list[str]:
 
 def family_file(family: str, name: str) -> Path:
     """The campaign file of stress family ``family`` on scenario ``name`` (ConfigError naming what exists)."""
+    known = families()
+    if family not in known:  # (also keeps a path such as ../slew from reaching the file system)
+        raise ConfigError(f"--stress {family!r} is not a stress family; available: {', '.join(known)}")
     for path in (STRESS_DIR / f"{family}-{name}.toml", STRESS_DIR / f"{family}.toml"):
         if path.is_file():
             return path
-    known = families()
-    if family in known:
-        have = sorted(p.stem.removeprefix(f"{family}-") for p in STRESS_DIR.glob(f"{family}-*.toml"))
-        raise ConfigError(f"--stress {family!r} has no file for scenario {name!r} (it has one for: {', '.join(have)})")
-    raise ConfigError(f"--stress {family!r} is not a stress family; available: {', '.join(known)}")
+    have = sorted(p.stem.removeprefix(f"{family}-") for p in STRESS_DIR.glob(f"{family}-*.toml"))
+    raise ConfigError(f"--stress {family!r} has no file for scenario {name!r} (it has one for: {', '.join(have)})")
 
 
 @dataclass(frozen=True)
