@@ -229,6 +229,24 @@ for a in [
         ["compare", "slew", *S, *([] if "--out" in a else ["--out", f"k-{len(cases)}"]), *a],
         a[1] if "--out" in a else f"k-{len(cases)}",
     )
+for a in [
+    ["--samples", "0"],
+    ["--samples", "2", "--stress", "../slew"],
+    ["--samples", "2", "--stress", "nope"],
+    ["--samples", "2", "--workers", "0"],
+    ["--samples", "2", "--no-record"],
+    ["--stress", "pulses"],
+    ["--samples", "2", "--set", "dispersion.initial.attitude_deg=5.0",
+     "--set", 'dispersion.initial.distribution="uniform"'],
+    ["--samples", "2", "--out", "mc"],
+    ["--samples", "2", "--out", "cmp"],
+    ["--samples", "2", "--out", "foreign"],
+]:
+    case(
+        "compare --samples",
+        ["compare", "slew", *MC, *([] if "--out" in a else ["--out", f"q-{len(cases)}"]), *a],
+        a[a.index("--out") + 1] if "--out" in a else f"q-{len(cases)}",
+    )
 case("paper", ["paper", "--out", "afile", "--quiet", "--no-record"], "afile")
 case("config", ["config", "nope"])
 
