@@ -279,3 +279,30 @@ def test_hostile_comparison_options_never_crash_and_never_half_write(samples, wo
             assert json.loads((out / "comparison.json").read_text())["status"] == "completed"
     finally:
         shutil.rmtree(root, ignore_errors=True)
+
+
+def _stats_row(passed, samples=300, **values):
+    base = {"samples": samples, "passed": passed, "funnel_margin_min": 0.7, "error_after_T_p99_deg": 3e-3,
+            "settle_0p01deg_p99_s": 24.0, "peak_torque_max_Nm": 21.0, "time_at_limit_mean": 0.0,
+            "torque_tv_p50_Nm": 800.0}
+    return base | values
+
+
+def test_verdicts_follow_the_numbers():
+    from scenarios.campaign.comparison import verdict_lines, verdicts
+
+    comparison = {"metrics": {
+        "pptc": _stats_row(300, funnel_margin_min=0.70, torque_tv_p50_Nm=800.0, error_after_T_p99_deg=3e-3),
+        "dsc": _stats_row(299, funnel_margin_min=0.60, torque_tv_p50_Nm=850.0, error_after_T_p99_deg=2e-3),
+        "ppc-exp": _stats_row(283, settle_0p01deg_p99_s=None, time_at_limit_mean=0.05, torque_tv_p50_Nm=3000.0),
+    }}
+    v = verdicts(comparison)
+    assert v["dsc"] == {"pass_rate": "level", "funnel_margin_min": "ahead", "error_after_T_p99_deg": "behind",
+                        "settle_0p01deg_p99_s": "level", "peak_torque_max_Nm": "level", "time_at_limit_mean": "level",
+                        "torque_tv_p50_Nm": "level"}  # 300 vs 299 of 300: Fisher p = 1; TV 6 % apart
+    assert v["ppc-exp"]["pass_rate"] == "ahead"  # 300 vs 283 of 300: p ≈ 1e-5
+    assert v["ppc-exp"]["settle_0p01deg_p99_s"] == "ahead"  # null: an infinite settle time (a stopped run)
+    assert v["ppc-exp"]["time_at_limit_mean"] == "ahead" and v["ppc-exp"]["torque_tv_p50_Nm"] == "ahead"
+    assert verdicts({"metrics": {"dsc": _stats_row(3)}}) == {}  # pptc refused: nothing to say
+    assert any(line.startswith("pptc against dsc: pass rate level, worst margin ahead") for line in
+               verdict_lines(comparison))

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,8 +40,8 @@ from scenarios.runfolder import atomic_write_bytes, jsonable
 from scenarios.signals import INTERRUPTS
 from scenarios.tables import Column, render
 
-__all__ = ["CONTROLLERS", "STRESS_DIR", "ComparisonPlan", "comparison_table", "families", "family_file",
-           "plan_comparison", "run_comparison", "summarize_comparison"]
+__all__ = ["CONTROLLERS", "STRESS_DIR", "VERDICT_METRICS", "ComparisonPlan", "comparison_table", "families",
+           "family_file", "plan_comparison", "run_comparison", "summarize_comparison", "verdicts"]
 
 STRESS_DIR = Path(__file__).resolve().parents[1] / "configs" / "stress"
 CONTROLLERS = ("pptc", "mrp-feedback", "dsc", "ppc-exp")  # the attitude controllers, in the table's order
@@ -270,6 +271,77 @@ LEGEND = ("pass = the campaign's criteria (the pptc funnel kept and the precisio
           "stops at its breach) counts as an infinite error and settle time (inf; null in comparison.json).")
 
 
+# ----------------------------------------------------------------------------------------- verdicts
+# (key, what it is, better: "higher"|"lower", tolerance: relative "rel" or absolute "abs", its size): two controllers
+# are level on a metric when they differ by no more than the tolerance; the pass rate by Fisher's exact test instead.
+VERDICT_METRICS = (
+    ("pass_rate", "pass rate", "higher", "fisher", 0.05),
+    ("funnel_margin_min", "worst margin", "higher", "abs", 0.05),
+    ("error_after_T_p99_deg", "p99 error after T", "lower", "rel", 0.10),
+    ("settle_0p01deg_p99_s", "p99 settle time", "lower", "rel", 0.10),
+    ("peak_torque_max_Nm", "peak torque", "lower", "rel", 0.10),
+    ("time_at_limit_mean", "time at the limit", "lower", "abs", 0.005),
+    ("torque_tv_p50_Nm", "median TV(τ)", "lower", "rel", 0.10),
+)
+
+
+def _value(s: dict, key: str, better: str) -> float:
+    v = s.get(key)
+    if v is None:  # strict JSON's null for an infinite value: the worst end
+        return -math.inf if better == "higher" else math.inf
+    return float(v)
+
+
+def _compare(a: float, b: float, better: str, rule: str, size: float) -> str:
+    """'ahead' when a is better than b beyond the tolerance, 'behind' when worse, else 'level'."""
+    if a == b:
+        return "level"
+    if math.isinf(a) or math.isinf(b):
+        diff = math.inf if a > b else -math.inf
+    else:
+        diff = (a - b) / max(abs(a), abs(b)) if rule == "rel" else a - b
+        if abs(diff) <= size:
+            return "level"
+    return "ahead" if (diff > 0) == (better == "higher") else "behind"
+
+
+def _fisher(a: dict, b: dict, size: float) -> str:
+    from scipy.stats import fisher_exact
+
+    table = [[a["passed"], a["samples"] - a["passed"]], [b["passed"], b["samples"] - b["passed"]]]
+    if fisher_exact(table).pvalue >= size:
+        return "level"
+    return "ahead" if a["passed"] / a["samples"] > b["passed"] / b["samples"] else "behind"
+
+
+def verdicts(comparison: dict, subject: str = "pptc") -> dict[str, dict[str, str]]:
+    """For every other controller, whether ``subject`` is ahead, level or behind on each of :data:`VERDICT_METRICS`
+    (computed from the comparison's numbers; empty when the subject did not run)."""
+    metrics = comparison["metrics"]
+    if subject not in metrics or not metrics[subject]["samples"]:
+        return {}
+    me, out = metrics[subject], {}
+    for other, s in metrics.items():
+        if other == subject or not s["samples"]:
+            continue
+        out[other] = {key: _fisher(me, s, size) if rule == "fisher" else
+                      _compare(_value(me, key, better), _value(s, key, better), better, rule, size)
+                      for key, _, better, rule, size in VERDICT_METRICS}
+    return out
+
+
+def verdict_lines(comparison: dict, subject: str = "pptc") -> list[str]:
+    names = {key: what for key, what, *_ in VERDICT_METRICS}
+    lines = []
+    for other, v in verdicts(comparison, subject).items():
+        parts = [f"{names[k]} {word}" for k, word in v.items()]
+        lines += textwrap.wrap(f"{subject} against {other}: " + ", ".join(parts), 118, subsequent_indent="    ")
+    if lines:
+        lines.append("(level: within 10 % (margin 0.05, time at the limit 0.5 % of the run); the pass rate by Fisher's "
+                     "exact test at 5 %)")
+    return lines
+
+
 def _percent(value: float | None) -> str | None:
     return None if value is None else percents(value)[0].removesuffix(" %")
 
@@ -295,5 +367,5 @@ def comparison_table(comparison: dict) -> str:
         notes.append(f"{kind}: {statuses}" + (f"; {done}" if done else "") +
                      (f"; largest commanded torque {cmd:.3g} N m" if cmd > 1.5 * applied else ""))
     notes += [f"{k}: refused: {m}" for k, m in comparison.get("refused", {}).items()]
-    return "\n".join([head, render(columns, rows, LEGEND, notes), f"status: {comparison['status']} "
-                      f"({comparison['message']})"])
+    return "\n".join([head, render(columns, rows, LEGEND, notes), *verdict_lines(comparison),
+                      f"status: {comparison['status']} ({comparison['message']})"])
