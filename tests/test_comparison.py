@@ -195,7 +195,7 @@ def test_a_comparison_extends_and_refuses_another_in_its_folder(compared, tmp_pa
     assert sorted(p.name for p in out.rglob("*")) == before
     assert main(compare_args(out, "--set", "dispersion.pulses.count=2")) == 2  # a controller folder differs
     assert "holds a different campaign" in capsys.readouterr().err
-    assert main(compare_args(out, "--force", family="initial")) == 0  # --force starts afresh
+    assert main(compare_args(out, "--force", family="initial", samples=1)) == 0  # --force starts afresh
     assert json.loads((out / "comparison.json").read_text())["family"] == "initial"
 
 
@@ -233,7 +233,7 @@ def test_a_controller_refused_by_its_own_check_is_listed_and_the_others_run(tmp_
     """An initial error beyond ρ₀ is refused by the funnel laws (the barrier needs |e(0)| < ρ₀), not by the others."""
     out = tmp_path / "wide"
     extra = ["--set", 'dispersion.initial.distribution="uniform"', "--set", "dispersion.initial.attitude_deg=1.5"]
-    assert main(compare_args(out, *extra, samples=2, family="nominal")) == 0
+    assert main(compare_args(out, *extra, samples=1, family="nominal")) == 0
     c = json.loads((out / "comparison.json").read_text())
     assert set(c["refused"]) == {"pptc", "ppc-exp"} and list(c["metrics"]) == ["mrp-feedback", "dsc"]
     assert "the barrier needs |e(0)| < rho_0" in c["refused"]["pptc"]
@@ -304,5 +304,8 @@ def test_verdicts_follow_the_numbers():
     assert v["ppc-exp"]["settle_0p01deg_p99_s"] == "ahead"  # null: an infinite settle time (a stopped run)
     assert v["ppc-exp"]["time_at_limit_mean"] == "ahead" and v["ppc-exp"]["torque_tv_p50_Nm"] == "ahead"
     assert verdicts({"metrics": {"dsc": _stats_row(3)}}) == {}  # pptc refused: nothing to say
+    cut = verdicts({"metrics": {"pptc": _stats_row(0, stopped=300, torque_tv_p50_Nm=39.0), "dsc": _stats_row(0)}})
+    assert cut["dsc"]["torque_tv_p50_Nm"] == "n/a" and cut["dsc"]["time_at_limit_mean"] == "n/a"
+    assert cut["dsc"]["peak_torque_max_Nm"] == "level"
     assert any(line.startswith("pptc against dsc: pass rate level, worst margin ahead") for line in
                verdict_lines(comparison))

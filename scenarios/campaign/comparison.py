@@ -324,10 +324,19 @@ def verdicts(comparison: dict, subject: str = "pptc") -> dict[str, dict[str, str
     for other, s in metrics.items():
         if other == subject or not s["samples"]:
             continue
-        out[other] = {key: _fisher(me, s, size) if rule == "fisher" else
+        out[other] = {key: "n/a" if key in ACCUMULATED and (_mostly_stopped(me) or _mostly_stopped(s)) else
+                      _fisher(me, s, size) if rule == "fisher" else
                       _compare(_value(me, key, better), _value(s, key, better), better, rule, size)
                       for key, _, better, rule, size in VERDICT_METRICS}
     return out
+
+
+ACCUMULATED = ("time_at_limit_mean", "torque_tv_p50_Nm")  # sums over the run: a run cut short has less of them
+
+
+def _mostly_stopped(s: dict) -> bool:
+    """More than half the runs stopped before their end: their accumulated metrics compare shorter runs."""
+    return 2 * s.get("stopped", 0) > s["samples"]
 
 
 def verdict_lines(comparison: dict, subject: str = "pptc") -> list[str]:
@@ -338,7 +347,7 @@ def verdict_lines(comparison: dict, subject: str = "pptc") -> list[str]:
         lines += textwrap.wrap(f"{subject} against {other}: " + ", ".join(parts), 118, subsequent_indent="    ")
     if lines:
         lines.append("(level: within 10 % (margin 0.05, time at the limit 0.5 % of the run); the pass rate by Fisher's "
-                     "exact test at 5 %)")
+                     "exact test at 5 %; n/a: TV and time at the limit of runs of which more than half stopped early)")
     return lines
 
 

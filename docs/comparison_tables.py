@@ -1,0 +1,76 @@
+"""The Markdown tables of docs/comparison.md and the README from comparison folders (run by hand):
+
+    .venv/bin/python docs/comparison_tables.py DIR [DIR ...]
+
+Each DIR is a ``pptc compare NAME --samples N --stress FAMILY`` folder. Prints, per scenario, one table with a row
+per family and controller (the numbers of comparison.json, nothing else), then the verdicts of pptc against each
+other controller per family (scenarios.campaign.comparison.verdicts: computed from the same numbers).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+from scenarios.campaign.comparison import VERDICT_METRICS, verdicts
+from scenarios.campaign.statistics import percents
+
+NAMES = {"pptc": "pptc", "mrp-feedback": "MRP feedback", "dsc": "adaptive DSC", "ppc-exp": "PPC, exp. funnel"}
+
+
+def _num(v, fmt: str, inf_if_none: bool = True) -> str:
+    if v is None:
+        return "∞" if inf_if_none else "—"
+    if isinstance(v, float) and math.isinf(v):
+        return "∞" if v > 0 else "−∞"
+    return format(v, fmt)
+
+
+def table(comparisons: list[dict]) -> list[str]:
+    lines = ["| family | controller | pass | 95 % lower bound | worst margin | p1 margin | p99 err after T [°] | "
+             "max err after T [°] | p50 / p99 settle [s] | peak τ p50 / max [N m] | at limit | TV(τ) p50 / p99 "
+             "[N m] |", "|---" * 12 + "|"]
+    for c in comparisons:
+        for kind, s in c["metrics"].items():
+            rate, low = percents(s["pass_rate"], s["pass_rate_lower_95"])
+            lines.append(
+                f"| {c['family']} | {NAMES.get(kind, kind)} | {s['passed']}/{s['samples']} | {low} | "
+                f"{_num(s['funnel_margin_min'], '.3f', False)} | {_num(s['funnel_margin_p1'], '.3f', False)} | "
+                f"{_num(s['error_after_T_p99_deg'], '.2e')} | {_num(s['error_after_T_max_deg'], '.2e')} | "
+                f"{_num(s['settle_0p01deg_p50_s'], '.1f')} / {_num(s['settle_0p01deg_p99_s'], '.1f')} | "
+                f"{_num(s['peak_torque_p50_Nm'], '.1f')} / {_num(s['peak_torque_max_Nm'], '.1f')} | "
+                f"{100 * s['time_at_limit_mean']:.2f} % | {_num(s['torque_tv_p50_Nm'], '.0f')} / "
+                f"{_num(s['torque_tv_p99_Nm'], '.0f')} |")
+        for kind, why in c.get("refused", {}).items():
+            lines.append(f"| {c['family']} | {NAMES.get(kind, kind)} | refused: {why} |" + " |" * 9)
+    return lines
+
+
+def verdict_table(comparisons: list[dict]) -> list[str]:
+    heads = [what for _, what, *_ in VERDICT_METRICS]
+    lines = ["| family | pptc against | " + " | ".join(heads) + " |", "|---" * (2 + len(heads)) + "|"]
+    for c in comparisons:
+        for other, v in verdicts(c).items():
+            lines.append(f"| {c['family']} | {NAMES.get(other, other)} | " + " | ".join(v.values()) + " |")
+    return lines
+
+
+def main(dirs: list[str]) -> None:
+    by_scenario: dict[str, list[dict]] = {}
+    for d in dirs:
+        c = json.loads((Path(d) / "comparison.json").read_text())
+        by_scenario.setdefault(c["scenario"], []).append(c)
+    for name, comparisons in by_scenario.items():
+        seeds = sorted({c["seed"] for c in comparisons})
+        samples = sorted({c["samples"] for c in comparisons})
+        print(f"\n### {name}: {', '.join(map(str, samples))} samples per controller and family, seed "
+              f"{', '.join(map(str, seeds))}\n")
+        print("\n".join(table(comparisons)))
+        print(f"\n#### {name}: pptc ahead, level or behind\n")
+        print("\n".join(verdict_table(comparisons)))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
