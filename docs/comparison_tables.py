@@ -1,10 +1,11 @@
 """The Markdown tables of docs/comparison.md and the README from comparison folders (run by hand):
 
-    .venv/bin/python docs/comparison_tables.py DIR [DIR ...]
+    .venv/bin/python docs/comparison_tables.py [--compact] DIR [DIR ...]
 
 Each DIR is a ``pptc compare NAME --samples N --stress FAMILY`` folder. Prints, per scenario, one table with a row
 per family and controller (the numbers of comparison.json, nothing else), then the verdicts of pptc against each
 other controller per family (scenarios.campaign.comparison.verdicts: computed from the same numbers).
+``--compact``: the README's headline table (fewer columns), no verdicts.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ def table(comparisons: list[dict]) -> list[str]:
              "[N m] |", "|---" * 12 + "|"]
     for c in comparisons:
         for kind, s in c["metrics"].items():
-            rate, low = percents(s["pass_rate"], s["pass_rate_lower_95"])
+            _, low = percents(s["pass_rate"], s["pass_rate_lower_95"])
             lines.append(
                 f"| {c['family']} | {NAMES.get(kind, kind)} | {s['passed']}/{s['samples']} | {low} | "
                 f"{_num(s['funnel_margin_min'], '.3f', False)} | {_num(s['funnel_margin_p1'], '.3f', False)} | "
@@ -48,6 +49,21 @@ def table(comparisons: list[dict]) -> list[str]:
     return lines
 
 
+def compact_table(comparisons: list[dict]) -> list[str]:
+    """The README's headline: fewer columns, the same numbers."""
+    lines = ["| stress family | controller | passed | 95 % lower bound | worst margin | p99 error after T [°] | "
+             "p99 settle [s] | peak τ [N m] | median TV(τ) [N m] |", "|---" * 9 + "|"]
+    for c in comparisons:
+        for kind, s in c["metrics"].items():
+            _, low = percents(s["pass_rate"], s["pass_rate_lower_95"])
+            lines.append(
+                f"| {c['family']} | {NAMES.get(kind, kind)} | {s['passed']}/{s['samples']} | {low} | "
+                f"{_num(s['funnel_margin_min'], '.3f', False)} | {_num(s['error_after_T_p99_deg'], '.2e')} | "
+                f"{_num(s['settle_0p01deg_p99_s'], '.1f')} | {_num(s['peak_torque_max_Nm'], '.1f')} | "
+                f"{_num(s['torque_tv_p50_Nm'], '.0f')} |")
+    return lines
+
+
 def verdict_table(comparisons: list[dict]) -> list[str]:
     heads = [what for _, what, *_ in VERDICT_METRICS]
     lines = ["| family | pptc against | " + " | ".join(heads) + " |", "|---" * (2 + len(heads)) + "|"]
@@ -57,7 +73,7 @@ def verdict_table(comparisons: list[dict]) -> list[str]:
     return lines
 
 
-def main(dirs: list[str]) -> None:
+def main(dirs: list[str], compact: bool = False) -> None:
     by_scenario: dict[str, list[dict]] = {}
     for d in dirs:
         c = json.loads((Path(d) / "comparison.json").read_text())
@@ -67,10 +83,13 @@ def main(dirs: list[str]) -> None:
         samples = sorted({c["samples"] for c in comparisons})
         print(f"\n### {name}: {', '.join(map(str, samples))} samples per controller and family, seed "
               f"{', '.join(map(str, seeds))}\n")
-        print("\n".join(table(comparisons)))
+        print("\n".join(compact_table(comparisons) if compact else table(comparisons)))
+        if compact:
+            continue
         print(f"\n#### {name}: pptc ahead, level or behind\n")
         print("\n".join(verdict_table(comparisons)))
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    args = sys.argv[1:]
+    main([a for a in args if a != "--compact"], compact="--compact" in args)
