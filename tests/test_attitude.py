@@ -147,11 +147,21 @@ STORED = ['navigation.kind="ideal"', "controller.rho_T_deg=0.005", "controller.v
           "controller.dsc_k=[0.6, 3.0]", "controller.K=150.0", "controller.P=400.0"]
 
 
+def _status_today(key: str, g: dict) -> str:
+    """The stored run's status under today's rule: a law without a funnel that missed a target other than the pptc
+    funnel (its yardstick) ends target_missed; the stored results were made when it still ended completed."""
+    missed = g["message"].split("targets missed: ")[-1].split(", ") if "targets missed: " in g["message"] else []
+    no_funnel = key.split("/")[-1] in ("mrp-feedback", "dsc")
+    if g["status"] == "completed" and no_funnel and set(missed) - {"funnel_kept", "funnel_margin"}:
+        return "target_missed"
+    return g["status"]
+
+
 def _compare(key: str, out, rel: float = 1e-6, rad: float = 1e-9) -> None:
     """Every metric of the stored run within ``rel`` (relative; absolute below 1e-12), the same status, and the
     attitude (4|Δσ_BN| ≈ the angle) within ``rad`` at every stored sample."""
     g = GOLDEN[key]
-    assert str(out.status) == g["status"] and out.message == g["message"], (key, out.message)
+    assert str(out.status) == _status_today(key, g) and out.message == g["message"], (key, out.message)
     for name, old in g["metrics"].items():
         if name == "targets":
             assert {k: v["met"] for k, v in out.metrics["targets"].items()} == {k: v["met"] for k, v in old.items()}

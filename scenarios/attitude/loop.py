@@ -52,6 +52,7 @@ __all__ = ["AttitudeLoop", "AttitudeResult", "LoopTiming", "compose", "truth_lay
 
 DEG = math.pi / 180.0
 NOISE_BLOCK = 1024  # control steps of sensor noise drawn at a time
+YARDSTICK = ("funnel_kept", "funnel_margin")  # the targets a law without a funnel is only measured against
 RUNNING, BREACHED, NONFINITE = 0, 1, 2  # stop codes per satellite
 ALIVE, CLIPPED, STOP_CODE, STOP_K = range(4)  # columns of the int64 flags (N, 4)
 # What the loop yields besides a number of physics steps (n > 0): set the controller's initial state from
@@ -530,7 +531,10 @@ class AttitudeLoop:
         if status == Status.COMPLETED:
             missed = [name for name, tgt in metrics["targets"].items() if not tgt["met"]]
             message = "completed: all targets met" if not missed else f"completed; targets missed: {', '.join(missed)}"
-            if missed and self.controller.funnel is not None:
+            # a law without a funnel is only measured against the pptc funnel (a yardstick): missing it is said in
+            # the message; missing the precision or the torque limit is a missed target for every law
+            counted = missed if self.controller.funnel is not None else [m for m in missed if m not in YARDSTICK]
+            if counted:
                 status = Status.TARGET_MISSED
         series = buf.series(j, self.controller.signals) if self.log else {}
         return AttitudeResult(status=status, message=message, metrics=metrics, timeseries=series)
