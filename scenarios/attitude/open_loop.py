@@ -295,8 +295,8 @@ def run(config: OpenLoopConfig, context: RunContext) -> RunOutput:
     wall = time.perf_counter() - wall0
     ts = _sample(res.timeseries, every, batch, n_steps * dt)
     status, message = res.status, res.message
-    if status == Status.COMPLETED:
-        message = "schedule applied to t_final"
+    if status in (Status.COMPLETED, Status.TARGET_MISSED):  # a schedule has no targets (saturation: in the metrics)
+        status, message = Status.COMPLETED, "schedule applied to t_final"
     k = round(float(ts["t"][-1]) / dt) if ts["t"].size else 0
     metrics = _metrics(ts, schedule, k, dt, wall, saturated)
     return RunOutput(status=status, message=message, metrics=metrics, timeseries=ts, table=_table(metrics))
