@@ -309,3 +309,33 @@ def test_verdicts_follow_the_numbers():
     assert cut["dsc"]["peak_torque_max_Nm"] == "level"
     assert any(line.startswith("pptc against dsc: pass rate level, worst margin ahead") for line in
                verdict_lines(comparison))
+
+
+def test_ctrl_c_keeps_what_was_done_and_the_same_command_resumes(tmp_path, monkeypatch):
+    """SIGINT right after the second batch reached a controller's samples.jsonl: exit 130, comparison.json says
+    interrupted and holds the rows so far; the same command finishes the rest without redoing any row."""
+    import os
+    import signal
+
+    from scenarios.campaign import folder
+
+    real, calls = folder._append_rows, [0]
+
+    def append_then_signal(path, rows):
+        real(path, rows)
+        calls[0] += 1
+        if calls[0] == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(folder, "_append_rows", append_then_signal)
+    out = tmp_path / "int"
+    assert main([*compare_args(out, samples=2, family="nominal"), "--batch", "1"]) == 130
+    c = json.loads((out / "comparison.json").read_text())
+    assert c["status"] == "interrupted" and "rerun the same command" in c["message"]
+    assert c["metrics"]["pptc"]["samples"] == 2 and c["metrics"]["dsc"]["samples"] == 0
+    kept = (out / "pptc" / "samples.jsonl").read_bytes()
+    monkeypatch.undo()
+    assert main(compare_args(out, samples=2, family="nominal")) == 0
+    assert (out / "pptc" / "samples.jsonl").read_bytes() == kept
+    c = json.loads((out / "comparison.json").read_text())
+    assert c["status"] == "completed" and all(m["samples"] == 2 for m in c["metrics"].values())
