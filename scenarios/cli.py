@@ -185,8 +185,9 @@ def cmd_compare_campaign(args) -> int:
     from scenarios.folders import campaign_folder, replace_with_empty
 
     if args.no_record:
-        raise ConfigError("--no-record: a comparison over dispersed samples writes no recording (rerun one sample "
-                          "with `pptc montecarlo NAME --only INDEX --out DIR/CONTROLLER`)")
+        raise ConfigError("--no-record: a comparison over dispersed samples writes no recording; one sample's "
+                          "recording: pptc montecarlo NAME --config scenarios/configs/stress/FAMILY.toml --set "
+                          "scenario.controller.kind='\"CONTROLLER\"' --out DIR/CONTROLLER --only INDEX")
     workers = 1 if args.workers is None else args.workers
     batch = DEFAULT_BATCH if args.batch is None else args.batch
     for option, value in (("--samples", args.samples), ("--workers", workers), ("--batch", batch)):

@@ -44,7 +44,7 @@ for name, data in [("list", b"[1,2]"), ("binsum", b"\xff\x00"), ("badjson", b'{"
 os.symlink(W / "afile", W / "link-to-file")
 os.symlink(W / "nowhere", W / "dangling")
 subprocess.run([P, "run", "slew", "--out", "good", *S[:-2], "--quiet"], check=True)
-subprocess.run([P, "montecarlo", "slew", "--samples", "2", "--out", "mc", *MC], check=True)
+subprocess.run([P, "montecarlo", "slew", "--samples", "2", "--out", "mc", *MC], check=False)  # 2 samples: exit 1
 subprocess.run([P, "compare", "slew", "--out", "cmp", *S], check=False)
 os.symlink(W / "good", W / "link-to-run")
 strnum = W / "strnum"
