@@ -16,8 +16,10 @@ class Status(StrEnum):
 
     =================  ==============================================================================
     ``running``        the run started and has not finished (a run folder's summary while it runs)
-    ``completed``      the run reached its end time and kept its funnel (and met its targets)
-    ``target_missed``  the run reached its end time with its funnel kept, but missed a target
+    ``completed``      the run reached its end time and kept its funnel (and met its targets; a law without a
+                       funnel of its own is measured against a yardstick funnel, which it may miss)
+    ``target_missed``  the run reached its end time with its funnel kept, but missed a target (a law without
+                       a funnel: the precision or the torque limit)
     ``funnel_breached``  |e| reached ρ: the barrier of the law was met; the run stopped there
     ``non_finite``     a state, a command or the physics went non-finite (or MuJoCo reported a bad state)
     ``solver_failed``  the ODE solver could not continue (step size underflow)

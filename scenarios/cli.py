@@ -186,8 +186,9 @@ def cmd_compare_campaign(args) -> int:
 
     if args.no_record:
         raise ConfigError("--no-record: a comparison over dispersed samples writes no recording; one sample's "
-                          "recording: pptc montecarlo NAME --config scenarios/configs/stress/FAMILY.toml --set "
-                          "scenario.controller.kind='\"CONTROLLER\"' --out DIR/CONTROLLER --only INDEX")
+                          "recording: pptc montecarlo NAME --config SOURCE --set "
+                          "scenario.controller.kind='\"CONTROLLER\"' [the comparison's --set ...] --out "
+                          "DIR/CONTROLLER --only INDEX, SOURCE the family's file (comparison.json: source)")
     workers = 1 if args.workers is None else args.workers
     batch = DEFAULT_BATCH if args.batch is None else args.batch
     for option, value in (("--samples", args.samples), ("--workers", workers), ("--batch", batch)):
@@ -556,9 +557,10 @@ COMPARE_CONTROLLERS = {
     ("paper-ex2",): ("proposed", "dsc", "ppc-exp", "ablation-constant-leakage", "ablation-exp-funnel",
                      "ablation-constant-rate"),
 }
-RUN_EXIT = ("Exit code 0 = completed: reached the end time, funnel kept, every target met; 1 = funnel breached, "
-            "non-finite, a target missed or an internal error; 2 = bad input (nothing run, nothing written); "
-            "130 = interrupted (the folder is complete up to then).")
+RUN_EXIT = ("Exit code 0 = completed: reached the end time, funnel kept, every target met (MRP feedback and the "
+            "DSC have no funnel: the pptc funnel is their yardstick, and missing it is said in the message only); "
+            "1 = funnel breached, non-finite, a target missed or an internal error; 2 = bad input (nothing run, "
+            "nothing written); 130 = interrupted (the folder is complete up to then).")
 
 
 # The stress families (the help text says them without importing the campaign code; a test checks them against

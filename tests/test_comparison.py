@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pptc.status import Status
@@ -131,8 +131,9 @@ def test_stats_count_a_stopped_run_as_an_infinite_error():
 
     rows = [row(Status.COMPLETED, 1e-3, 24.0, 0.5, True)] * 98 + [row(Status.TARGET_MISSED, 0.02, None, 0.4, False),
                                                                    row(Status.FUNNEL_BREACHED, 2e-3, 24.0, -0.1, False)]
+    rows = [r | {"index": i} for i, r in enumerate(rows)]
     s = _controller_stats(rows)
-    assert s["samples"] == 100 and s["passed"] == 98 and s["stopped"] == 1
+    assert s["samples"] == 100 and s["passed"] == 98 and s["stopped"] == 1 and s["failed_samples"] == [98, 99]
     assert s["error_after_T_max_deg"] == math.inf and s["error_after_T_p99_deg"] == 0.02
     assert s["settle_0p01deg_p99_s"] == math.inf and s["settle_0p01deg_p50_s"] == 24.0
     assert s["funnel_margin_min"] == -0.1 and s["funnel_margin_p1"] == 0.4
@@ -209,8 +210,10 @@ def test_a_comparison_extends_and_refuses_another_in_its_folder(compared, tmp_pa
     (["--samples", "3", "--workers", "0"], "--workers 0: must be an integer >= 1"),
     (["--samples", "3", "--no-record"], "--no-record: a comparison over dispersed samples writes no recording"),
     (["--samples", "3", "--stress", "pulses", "--config", "x.toml"], "--stress and --config both name the campaign"),
-    (["--samples", "3", "--set", "dispersion.pulses.count=-1"], "dispersion.pulses"),
-    (["--samples", "3", "--set", "scenario.controller.K=-5.0"], "K"),
+    (["--samples", "3", "--set", "dispersion.pulses.count=-1"], "dispersion.pulses.count = -1"),
+    (["--samples", "3", "--set", "scenario.controller.K=-5.0"], "scenario.controller.K must be > 0, got -5"),
+    (["--samples", "3", "--set", 'scenario.controller.kind="dsc"'],
+     "--set 'scenario.controller.kind=\"dsc\"': a comparison runs every controller"),
 ])
 def test_bad_comparison_input_names_the_option_and_writes_nothing(tmp_path, capsys, args, words):
     out = tmp_path / "bad"
@@ -240,6 +243,28 @@ def test_a_controller_refused_by_its_own_check_is_listed_and_the_others_run(tmp_
     assert "pptc: refused:" in c["table"]
 
 
+def test_same_samples_says_no_when_a_controller_drew_other_parameters(compared, tmp_path):
+    import shutil
+
+    from scenarios.campaign.comparison import plan_comparison, summarize_comparison
+
+    out = tmp_path / "edited"
+    shutil.copytree(compared, out)
+    path = out / "dsc" / "samples.jsonl"
+    rows = [json.loads(line) for line in path.read_text().splitlines()]
+    rows[1]["params"]["hub_Jxx_kgm2"] *= 1.01
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    plan = plan_comparison("slew", "pulses", None, TINY, 3, None)
+    assert summarize_comparison(plan, compared)["same_samples"]
+    assert not summarize_comparison(plan, out)["same_samples"]
+
+
+def _listing(root: Path) -> list[str]:
+    """What a refused command must leave as it was (the lock file beside the folder stays by design: deleting it
+    would let two writers lock two different files)."""
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*") if not p.name.endswith(".lock"))
+
+
 HOSTILE_NUMBERS = ["0", "-1", "1.5", "nan", "1e9", "", "x", "2", "1"]
 HOSTILE_FAMILIES = ["nominal", "pulses", "bogus", "", "../slew", "nominal.toml", "torque-limit-slew", "/etc/passwd",
                     "\u00e9", "-", "--samples"]
@@ -250,6 +275,8 @@ HOSTILE_FAMILIES = ["nominal", "pulses", "bogus", "", "../slew", "nominal.toml",
 @given(samples=st.sampled_from(HOSTILE_NUMBERS), workers=st.sampled_from(HOSTILE_NUMBERS),
        batch=st.sampled_from(HOSTILE_NUMBERS), family=st.one_of(st.sampled_from(HOSTILE_FAMILIES), st.text(max_size=8)),
        existing=st.sampled_from(["none", "foreign"]))
+@example(samples="1", workers="1", batch="1", family="nominal", existing="foreign")  # valid, into a foreign folder
+@example(samples="1", workers="1", batch="2", family="pulses", existing="none")  # valid: it runs
 def test_hostile_comparison_options_never_crash_and_never_half_write(samples, workers, batch, family, existing):
     """Whatever is given for --samples, --workers, --batch and --stress: exit 0, 2 or 130, no traceback, a refused
     command leaves its folder as it was; a foreign folder is never replaced."""
@@ -259,7 +286,7 @@ def test_hostile_comparison_options_never_crash_and_never_half_write(samples, wo
         if existing == "foreign":
             out.mkdir()
             (out / "notes.txt").write_text("mine")
-        before = sorted(p.name for p in root.rglob("*"))
+        before = _listing(root)
         sets = [a for s in TINY for a in ("--set", s)]
         args = ["compare", "slew", f"--samples={samples}", f"--workers={workers}", f"--batch={batch}",
                 f"--stress={family}", *sets, "--out", str(out), "--quiet"]
@@ -274,7 +301,7 @@ def test_hostile_comparison_options_never_crash_and_never_half_write(samples, wo
         if existing == "foreign":
             assert code == 2
         if code == 2:
-            assert sorted(p.name for p in root.rglob("*")) == before, args
+            assert _listing(root) == before, args
         else:
             assert json.loads((out / "comparison.json").read_text())["status"] == "completed"
     finally:
@@ -282,7 +309,8 @@ def test_hostile_comparison_options_never_crash_and_never_half_write(samples, wo
 
 
 def _stats_row(passed, samples=300, **values):
-    base = {"samples": samples, "passed": passed, "funnel_margin_min": 0.7, "error_after_T_p99_deg": 3e-3,
+    base = {"samples": samples, "passed": passed, "failed_samples": list(range(samples - passed)),
+            "funnel_margin_min": 0.7, "error_after_T_p99_deg": 3e-3,
             "settle_0p01deg_p99_s": 24.0, "peak_torque_max_Nm": 21.0, "time_at_limit_mean": 0.0,
             "torque_tv_p50_Nm": 800.0}
     return base | values
@@ -299,14 +327,23 @@ def test_verdicts_follow_the_numbers():
     v = verdicts(comparison)
     assert v["dsc"] == {"pass_rate": "level", "funnel_margin_min": "ahead", "error_after_T_p99_deg": "behind",
                         "settle_0p01deg_p99_s": "level", "peak_torque_max_Nm": "level", "time_at_limit_mean": "level",
-                        "torque_tv_p50_Nm": "level"}  # 300 vs 299 of 300: Fisher p = 1; TV 6 % apart
-    assert v["ppc-exp"]["pass_rate"] == "ahead"  # 300 vs 283 of 300: p ≈ 1e-5
+                        "torque_tv_p50_Nm": "level"}  # 300 vs 299 of 300: McNemar p = 1; TV 6 % apart
+    assert v["ppc-exp"]["pass_rate"] == "ahead"  # 17 samples only pptc passed, none the other way: p ≈ 1.5e-5
     assert v["ppc-exp"]["settle_0p01deg_p99_s"] == "ahead"  # null: an infinite settle time (a stopped run)
     assert v["ppc-exp"]["time_at_limit_mean"] == "ahead" and v["ppc-exp"]["torque_tv_p50_Nm"] == "ahead"
     assert verdicts({"metrics": {"dsc": _stats_row(3)}}) == {}  # pptc refused: nothing to say
     cut = verdicts({"metrics": {"pptc": _stats_row(0, stopped=300, torque_tv_p50_Nm=39.0), "dsc": _stats_row(0)}})
     assert cut["dsc"]["torque_tv_p50_Nm"] == "n/a" and cut["dsc"]["time_at_limit_mean"] == "n/a"
     assert cut["dsc"]["peak_torque_max_Nm"] == "level"
+    # paired: 10 failures each, but on different samples (10 only pptc passed, 10 only dsc did) is level; the same
+    # counts with pptc failing a subset of dsc's failures is ahead
+    swapped = {"pptc": _stats_row(290, failed_samples=list(range(10))),
+               "dsc": _stats_row(290, failed_samples=list(range(10, 20)))}
+    assert verdicts({"metrics": swapped})["dsc"]["pass_rate"] == "level"
+    nested = {"pptc": _stats_row(299, failed_samples=[0]), "dsc": _stats_row(280, failed_samples=list(range(20)))}
+    assert verdicts({"metrics": nested})["dsc"]["pass_rate"] == "ahead"
+    unequal = {"pptc": _stats_row(300), "dsc": _stats_row(100, samples=100)}
+    assert verdicts({"metrics": unequal})["dsc"]["pass_rate"] == "n/a"  # an interrupted comparison
     assert any(line.startswith("pptc against dsc: pass rate level, worst margin ahead") for line in
                verdict_lines(comparison))
 

@@ -101,6 +101,10 @@ def plan_comparison(name: str, family: str | None, config_file: str | None, over
     controller; a controller whose own checks refuse it is listed in ``refused``)."""
     if family is not None and config_file is not None:
         raise ConfigError("--stress and --config both name the campaign: give one of them")
+    for item in overrides:
+        if item.split("=", 1)[0].strip() == "scenario.controller.kind":
+            raise ConfigError(f"--set {item!r}: a comparison runs every controller ({', '.join(CONTROLLERS)}); the "
+                              "kind is not a --set here (one controller's campaign: pptc montecarlo NAME)")
     source = Path(config_file) if config_file is not None else family_file(family or "nominal", name)
     campaigns, refused = {}, {}
     for kind in CONTROLLERS:
@@ -160,24 +164,36 @@ def run_comparison(plan: ComparisonPlan, out: Path, *, workers: int = 1, batch: 
     base = _identity(plan) | {"source": plan.source, "samples": plan.samples, "command": command}
     _write(out, base | {"status": Status.RUNNING, "message": "the comparison started and has not finished",
                         "controllers_done": [], "metrics": {}})
-    statuses = {}
-    for kind, campaign in plan.campaigns.items():
-        say(f"{kind}: {plan.name}, stress {plan.family}, {plan.samples} samples")
-        s = run_campaign(plan.name, campaign, out / kind, workers=workers, batch=batch, command=command,
-                         say=lambda text, k=kind: say(f"  {k} {text}"), checked=True)
-        statuses[kind] = s["status"]
-        if s["status"] == Status.INTERRUPTED or INTERRUPTS.received is not None:
-            break
+    statuses = _run_each(plan, out, workers, batch, say, command)
     done = all(statuses.get(k) == Status.COMPLETED for k in plan.campaigns)
     status = Status.COMPLETED if done else Status.INTERRUPTED
     message = (f"every controller ran all {plan.samples} samples" if done else
                f"interrupted by {INTERRUPTS.name or 'the user'}; rerun the same command to resume")
     comparison = base | {"status": status, "message": message, "controllers_done": [k for k, st in statuses.items()
                                                                                       if st == Status.COMPLETED]}
-    comparison |= summarize_comparison(plan, out)
-    comparison["table"] = comparison_table(comparison)
-    _write(out, comparison)
+    with INTERRUPTS.held(reraise=False):  # the final comparison is always written, from the rows themselves
+        comparison |= summarize_comparison(plan, out)
+        comparison["table"] = comparison_table(comparison)
+        _write(out, comparison)
     return comparison
+
+
+def _run_each(plan: ComparisonPlan, out: Path, workers: int, batch: int, say: Callable[[str], None],
+              command: str) -> dict[str, str]:
+    """Each controller's campaign in turn; their statuses (an interrupt, inside a campaign's batches or between
+    them, ends the loop: what is in the rows is kept)."""
+    statuses: dict[str, str] = {}
+    try:
+        for kind, campaign in plan.campaigns.items():
+            say(f"{kind}: {plan.name}, stress {plan.family}, {plan.samples} samples")
+            s = run_campaign(plan.name, campaign, out / kind, workers=workers, batch=batch, command=command,
+                             say=lambda text, k=kind: say(f"  {k} {text}"), checked=True)
+            statuses[kind] = s["status"]
+            if s["status"] == Status.INTERRUPTED or INTERRUPTS.received is not None:
+                break
+    except KeyboardInterrupt:
+        pass  # outside a campaign's batches (its config or first summary being written): the rows say the rest
+    return statuses
 
 
 # ----------------------------------------------------------------------------------------- statistics
@@ -223,7 +239,8 @@ def _controller_stats(rows: list[dict]) -> dict[str, Any]:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
     return {
         "samples": n, "passed": passes, "pass_rate": passes / n if n else None,
-        "pass_rate_lower_95": lower_bound(passes, n), "statuses": statuses,
+        "pass_rate_lower_95": lower_bound(passes, n) if n else None, "statuses": statuses,
+        "failed_samples": sorted(r["index"] for r in rows if not r["pass"]),
         "stopped": len(ran) - sum(ran),
         "funnel_margin_min": float(margin.min()) if n else None, "funnel_margin_p1": _pct(margin, 1),
         "true_funnel_margin_min": float(true_margin.min()) if n else None,
@@ -261,9 +278,12 @@ COLUMNS = (  # (key in the controller's metrics, column name, unit, format; "%":
     ("time_at_limit_mean", "at limit", "%", "%"), ("torque_tv_p50_Nm", "TV(τ) p50", "N m", ".0f"),
     ("torque_tv_p99_Nm", "TV(τ) p99", "N m", ".0f"),
 )
-INFINITE_AS_NULL = ("error_after_T_p99_deg", "error_after_T_max_deg", "settle_0p01deg_p50_s", "settle_0p01deg_p99_s",
-                    "peak_torque_p50_Nm", "peak_torque_max_Nm", "torque_tv_p50_Nm", "torque_tv_p99_Nm")
-LEGEND = ("pass = the campaign's criteria (the pptc funnel kept and the precision held after T, for every law); "
+INFINITE_AS_NULL = {  # what a null in comparison.json stands for (strict JSON has no infinity)
+    **dict.fromkeys(("error_after_T_p99_deg", "error_after_T_max_deg", "settle_0p01deg_p50_s", "settle_0p01deg_p99_s",
+                     "peak_torque_p50_Nm", "peak_torque_max_Nm", "torque_tv_p50_Nm", "torque_tv_p99_Nm"), math.inf),
+    **dict.fromkeys(("funnel_margin_min", "funnel_margin_p1"), -math.inf)}
+LEGEND = ("pass = the campaign's criteria (the funnel kept: the PPC's own, the pptc funnel for pptc and for the laws "
+          "without one; and the precision held after T); "
           "lower95: the one-sided 95 % Clopper–Pearson lower bound of the pass rate; margin: 1 − |ê|/ρ at its worst "
           "(ê the navigated error; below 0: outside the funnel); err>T: the true pointing error after T; settle: "
           "the time from which the error stays below 0.01°; at limit: the share of the run with a torque axis at its "
@@ -273,9 +293,10 @@ LEGEND = ("pass = the campaign's criteria (the pptc funnel kept and the precisio
 
 # ----------------------------------------------------------------------------------------- verdicts
 # (key, what it is, better: "higher"|"lower", tolerance: relative "rel" or absolute "abs", its size): two controllers
-# are level on a metric when they differ by no more than the tolerance; the pass rate by Fisher's exact test instead.
+# are level on a metric when they differ by no more than the tolerance; the pass rate by McNemar's exact test instead
+# (the same samples for both: a paired test).
 VERDICT_METRICS = (
-    ("pass_rate", "pass rate", "higher", "fisher", 0.05),
+    ("pass_rate", "pass rate", "higher", "paired", 0.05),
     ("funnel_margin_min", "worst margin", "higher", "abs", 0.05),
     ("error_after_T_p99_deg", "p99 error after T", "lower", "rel", 0.10),
     ("settle_0p01deg_p99_s", "p99 settle time", "lower", "rel", 0.10),
@@ -305,13 +326,18 @@ def _compare(a: float, b: float, better: str, rule: str, size: float) -> str:
     return "ahead" if (diff > 0) == (better == "higher") else "behind"
 
 
-def _fisher(a: dict, b: dict, size: float) -> str:
-    from scipy.stats import fisher_exact
+def _paired(a: dict, b: dict, size: float) -> str:
+    """The pass rates of two controllers over the same samples: McNemar's exact test (the binomial test of the
+    samples only one of them passed, two-sided at ``size``); n/a when they did not run the same number."""
+    from scipy.stats import binomtest
 
-    table = [[a["passed"], a["samples"] - a["passed"]], [b["passed"], b["samples"] - b["passed"]]]
-    if fisher_exact(table).pvalue >= size:
+    if a["samples"] != b["samples"]:
+        return "n/a"
+    fa, fb = set(a["failed_samples"]), set(b["failed_samples"])
+    only_a, only_b = len(fb - fa), len(fa - fb)  # a passed and b failed; b passed and a failed
+    if only_a + only_b == 0 or binomtest(only_a, only_a + only_b, 0.5).pvalue >= size:
         return "level"
-    return "ahead" if a["passed"] / a["samples"] > b["passed"] / b["samples"] else "behind"
+    return "ahead" if only_a > only_b else "behind"
 
 
 def verdicts(comparison: dict, subject: str = "pptc") -> dict[str, dict[str, str]]:
@@ -325,7 +351,7 @@ def verdicts(comparison: dict, subject: str = "pptc") -> dict[str, dict[str, str
         if other == subject or not s["samples"]:
             continue
         out[other] = {key: "n/a" if key in ACCUMULATED and (_mostly_stopped(me) or _mostly_stopped(s)) else
-                      _fisher(me, s, size) if rule == "fisher" else
+                      _paired(me, s, size) if rule == "paired" else
                       _compare(_value(me, key, better), _value(s, key, better), better, rule, size)
                       for key, _, better, rule, size in VERDICT_METRICS}
     return out
@@ -339,6 +365,11 @@ def _mostly_stopped(s: dict) -> bool:
     return 2 * s.get("stopped", 0) > s["samples"]
 
 
+VERDICT_NOTE = ("(level: within 10 % (margin 0.05, time at the limit 0.5 % of the run); the pass rate by McNemar's "
+                "exact test at 5 % (the same samples); n/a: TV and time at the limit of runs of which more than half "
+                "stopped early)")
+
+
 def verdict_lines(comparison: dict, subject: str = "pptc") -> list[str]:
     names = {key: what for key, what, *_ in VERDICT_METRICS}
     lines = []
@@ -346,8 +377,7 @@ def verdict_lines(comparison: dict, subject: str = "pptc") -> list[str]:
         parts = [f"{names[k]} {word}" for k, word in v.items()]
         lines += textwrap.wrap(f"{subject} against {other}: " + ", ".join(parts), 118, subsequent_indent="    ")
     if lines:
-        lines.append("(level: within 10 % (margin 0.05, time at the limit 0.5 % of the run); the pass rate by Fisher's "
-                     "exact test at 5 %; n/a: TV and time at the limit of runs of which more than half stopped early)")
+        lines += textwrap.wrap(VERDICT_NOTE, 118, subsequent_indent=" ")
     return lines
 
 
@@ -367,7 +397,7 @@ def comparison_table(comparison: dict) -> str:
         for key, _, _, fmt in COLUMNS:
             v = s.get(key)
             if v is None and key in INFINITE_AS_NULL and s["samples"]:
-                v = math.inf  # comparison.json is strict JSON: an infinite percentile is written as null
+                v = INFINITE_AS_NULL[key]  # comparison.json is strict JSON: an infinite value is written as null
             row.append(_percent(v) if fmt == "%" else v)
         rows.append(row)
         statuses = ", ".join(f"{k} {v}" for k, v in s["statuses"].items())
