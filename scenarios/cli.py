@@ -181,7 +181,7 @@ def cmd_compare(args) -> int:
 def cmd_compare_campaign(args) -> int:
     """``pptc compare NAME --samples N [--stress FAMILY]``: every controller over the same N dispersed samples."""
     from scenarios.campaign import CampaignError
-    from scenarios.campaign.comparison import plan_comparison, run_comparison
+    from scenarios.campaign.comparison import check_resume, plan_comparison, run_comparison
     from scenarios.folders import campaign_folder, replace_with_empty
 
     if args.no_record:
@@ -204,9 +204,7 @@ def cmd_compare_campaign(args) -> int:
         with campaign_folder(out, force=args.force, command=args.command_line, kind="compare-montecarlo") as path:
             if args.force:
                 try:
-                    from scenarios.campaign.comparison import _check_resume
-
-                    _check_resume(plan, path)
+                    check_resume(plan, path)
                 except CampaignError:  # another comparison: --force starts this one afresh
                     replace_with_empty(path)
             comparison = run_comparison(plan, path, workers=workers, batch=batch, say=say, command=args.command_line)

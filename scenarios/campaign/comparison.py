@@ -40,8 +40,8 @@ from scenarios.runfolder import atomic_write_bytes, jsonable
 from scenarios.signals import INTERRUPTS
 from scenarios.tables import Column, render
 
-__all__ = ["CONTROLLERS", "STRESS_DIR", "VERDICT_METRICS", "ComparisonPlan", "comparison_table", "families",
-           "family_file", "plan_comparison", "run_comparison", "summarize_comparison", "verdicts"]
+__all__ = ["CONTROLLERS", "STRESS_DIR", "VERDICT_METRICS", "ComparisonPlan", "check_resume", "comparison_table",
+           "families", "family_file", "plan_comparison", "run_comparison", "summarize_comparison", "verdicts"]
 
 STRESS_DIR = Path(__file__).resolve().parents[1] / "configs" / "stress"
 CONTROLLERS = ("pptc", "mrp-feedback", "dsc", "ppc-exp")  # the attitude controllers, in the table's order
@@ -130,7 +130,7 @@ def _identity(plan: ComparisonPlan) -> dict:
             "controllers": list(plan.campaigns), "refused": plan.refused}
 
 
-def _check_resume(plan: ComparisonPlan, out: Path) -> None:
+def check_resume(plan: ComparisonPlan, out: Path) -> None:
     """Refuse a folder holding another comparison, or a controller folder holding another campaign, before any
     controller runs (a mismatch found after the first controller had run would leave a mixed comparison)."""
     path = out / FILE
@@ -159,7 +159,7 @@ def run_comparison(plan: ComparisonPlan, out: Path, *, workers: int = 1, batch: 
     """Run (or resume) every controller's campaign into ``out/CONTROLLER`` and write ``out/comparison.json``;
     returns the comparison (also on disk). An interrupt stops after the running controller's last whole batch."""
     say = say or (lambda text: None)
-    _check_resume(plan, out)
+    check_resume(plan, out)
     out.mkdir(parents=True, exist_ok=True)
     base = _identity(plan) | {"source": plan.source, "samples": plan.samples, "command": command}
     _write(out, base | {"status": Status.RUNNING, "message": "the comparison started and has not finished",
@@ -197,14 +197,11 @@ def _run_each(plan: ComparisonPlan, out: Path, workers: int, batch: int, say: Ca
 
 
 # ----------------------------------------------------------------------------------------- statistics
-RAN_TO_THE_END = (Status.COMPLETED, Status.TARGET_MISSED)
-
-
-def _finite_or_inf(values: list, ran: list[bool] | None = None) -> np.ndarray:
+def _filled(values: list, fill: float = math.inf, ran: list[bool] | None = None) -> np.ndarray:
     """Metric values of every sample, a missing one (never got there), or one of a run that stopped before its end
-    (``ran`` False), as +inf."""
+    (``ran`` False), as ``fill`` (the bad end: +inf for an error, −inf for a margin)."""
     ran = ran or [True] * len(values)
-    return np.array([math.inf if v is None or not r else float(v) for v, r in zip(values, ran, strict=True)],
+    return np.array([fill if v is None or not r else float(v) for v, r in zip(values, ran, strict=True)],
                     dtype=float)
 
 
@@ -225,13 +222,12 @@ def _controller_stats(rows: list[dict]) -> dict[str, Any]:
     m = {k: [r["metrics"].get(k) for r in rows] for k in (
         "funnel_margin_min", "true_funnel_margin_min", "max_pointing_error_after_T_deg", "time_below_0p01deg_s",
         "peak_torque_Nm", "peak_commanded_torque_Nm", "saturated_time_s", "sim_time_s", "torque_total_variation")}
-    margin = np.array([-math.inf if v is None else v for v in m["funnel_margin_min"]], dtype=float)
-    true_margin = np.array([-math.inf if v is None else v for v in m["true_funnel_margin_min"]], dtype=float)
-    ran = [r["status"] in RAN_TO_THE_END for r in rows]
-    err = _finite_or_inf(m["max_pointing_error_after_T_deg"], ran)
-    settle = _finite_or_inf(m["time_below_0p01deg_s"], ran)
-    peak, tv = _finite_or_inf(m["peak_torque_Nm"]), _finite_or_inf(m["torque_total_variation"])
-    cmd = _finite_or_inf(m["peak_commanded_torque_Nm"])
+    margin, true_margin = _filled(m["funnel_margin_min"], -math.inf), _filled(m["true_funnel_margin_min"], -math.inf)
+    ran = [Status(r["status"]).finished for r in rows]  # reached the end time (completed or target_missed)
+    err = _filled(m["max_pointing_error_after_T_deg"], ran=ran)
+    settle = _filled(m["time_below_0p01deg_s"], ran=ran)
+    peak, tv = _filled(m["peak_torque_Nm"]), _filled(m["torque_total_variation"])
+    cmd = _filled(m["peak_commanded_torque_Nm"])
     at_limit = np.array([(s or 0.0) / t if t else 0.0 for s, t in zip(m["saturated_time_s"], m["sim_time_s"],
                                                                        strict=True)], dtype=float)
     statuses: dict[str, int] = {}
@@ -306,11 +302,11 @@ VERDICT_METRICS = (
 )
 
 
-def _value(s: dict, key: str, better: str) -> float:
+def _stored(s: dict, key: str) -> float | None:
+    """A controller's metric as it was computed: comparison.json is strict JSON, so a null there (for a controller
+    with samples) is the infinity of :data:`INFINITE_AS_NULL`."""
     v = s.get(key)
-    if v is None:  # strict JSON's null for an infinite value: the worst end
-        return -math.inf if better == "higher" else math.inf
-    return float(v)
+    return INFINITE_AS_NULL[key] if v is None and key in INFINITE_AS_NULL and s["samples"] else v
 
 
 def _compare(a: float, b: float, better: str, rule: str, size: float) -> str:
@@ -352,7 +348,7 @@ def verdicts(comparison: dict, subject: str = "pptc") -> dict[str, dict[str, str
             continue
         out[other] = {key: "n/a" if key in ACCUMULATED and (_mostly_stopped(me) or _mostly_stopped(s)) else
                       _paired(me, s, size) if rule == "paired" else
-                      _compare(_value(me, key, better), _value(s, key, better), better, rule, size)
+                      _compare(float(_stored(me, key)), float(_stored(s, key)), better, rule, size)
                       for key, _, better, rule, size in VERDICT_METRICS}
     return out
 
@@ -395,9 +391,7 @@ def comparison_table(comparison: dict) -> str:
     for kind, s in comparison["metrics"].items():
         row = [kind]
         for key, _, _, fmt in COLUMNS:
-            v = s.get(key)
-            if v is None and key in INFINITE_AS_NULL and s["samples"]:
-                v = INFINITE_AS_NULL[key]  # comparison.json is strict JSON: an infinite value is written as null
+            v = _stored(s, key)
             row.append(_percent(v) if fmt == "%" else v)
         rows.append(row)
         statuses = ", ".join(f"{k} {v}" for k, v in s["statuses"].items())
