@@ -38,8 +38,9 @@ class Sample:
     initial_omega_BN_B: tuple[float, float, float] = (0.0, 0.0, 0.0)  # rad/s
 
 
-def _rng(seed: int, index: int, stream: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, stream)))
+def _rng(seed: int, index: int, stream: int, *sub: int) -> np.random.Generator:
+    """The generator of sample ``index``'s stream: SeedSequence(S, spawn_key=(index, stream, *sub))."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, stream, *sub)))
 
 
 def _deviates(rng: np.random.Generator, distribution: str, size: int) -> np.ndarray:
@@ -153,7 +154,7 @@ def _draw_pulses(campaign: MonteCarloConfig, index: int, drawn: dict) -> tuple[T
     earliest = pd.earliest_start(cfg.controller.T)
     pulses = []
     for k in range(pd.count):
-        rng = np.random.default_rng(np.random.SeedSequence(campaign.seed, spawn_key=(index, _STREAM_PULSES, k)))
+        rng = _rng(campaign.seed, index, _STREAM_PULSES, k)
         size = float(rng.uniform(*pd.torque))
         duration = float(rng.uniform(*pd.duration))
         start = float(rng.uniform(earliest, cfg.t_final - duration))
