@@ -29,38 +29,50 @@ def _num(v, fmt: str, inf_if_none: bool = True) -> str:
     return format(v, fmt)
 
 
-def table(comparisons: list[dict]) -> list[str]:
-    lines = ["| family | controller | pass | 95 % lower bound | worst margin | p1 margin | p99 err after T [°] | "
-             "max err after T [°] | p50 / p99 settle [s] | peak τ p50 / max [N m] | at limit | TV(τ) p50 / p99 "
-             "[N m] |", "|---" * 12 + "|"]
+def _pass(s: dict) -> str:
+    return f"{s['passed']}/{s['samples']}"
+
+
+def _lower(s: dict) -> str:
+    return percents(s["pass_rate"], s["pass_rate_lower_95"])[1]
+
+
+def _pair(a: str, b: str, fmt: str):
+    return lambda s: f"{_num(s[a], fmt)} / {_num(s[b], fmt)}"
+
+
+def _col(key: str, fmt: str, inf_if_none: bool = True):
+    return lambda s: _num(s[key], fmt, inf_if_none)
+
+
+# (header, cell of a controller's metrics): the full table of docs/comparison.md and the README's headline
+FULL = (
+    ("pass", _pass), ("95 % lower bound", _lower), ("worst margin", _col("funnel_margin_min", ".3f", False)),
+    ("p1 margin", _col("funnel_margin_p1", ".3f", False)),
+    ("p99 err after T [°]", _col("error_after_T_p99_deg", ".2e")),
+    ("max err after T [°]", _col("error_after_T_max_deg", ".2e")),
+    ("p50 / p99 settle [s]", _pair("settle_0p01deg_p50_s", "settle_0p01deg_p99_s", ".1f")),
+    ("peak τ p50 / max [N m]", _pair("peak_torque_p50_Nm", "peak_torque_max_Nm", ".1f")),
+    ("at limit", lambda s: f"{100 * s['time_at_limit_mean']:.2f} %"),
+    ("TV(τ) p50 / p99 [N m]", _pair("torque_tv_p50_Nm", "torque_tv_p99_Nm", ".0f")),
+)
+COMPACT = (
+    ("passed", _pass), ("95 % lower bound", _lower), ("worst margin", _col("funnel_margin_min", ".3f", False)),
+    ("p99 error after T [°]", _col("error_after_T_p99_deg", ".2e")),
+    ("p99 settle [s]", _col("settle_0p01deg_p99_s", ".1f")),
+    ("peak τ [N m]", _col("peak_torque_max_Nm", ".1f")), ("median TV(τ) [N m]", _col("torque_tv_p50_Nm", ".0f")),
+)
+
+
+def table(comparisons: list[dict], columns=FULL, family: str = "family") -> list[str]:
+    """A row per family and controller (a refused controller: its reason), the cells of ``columns``."""
+    lines = [f"| {family} | controller | " + " | ".join(h for h, _ in columns) + " |",
+             "|---" * (2 + len(columns)) + "|"]
     for c in comparisons:
         for kind, s in c["metrics"].items():
-            _, low = percents(s["pass_rate"], s["pass_rate_lower_95"])
-            lines.append(
-                f"| {c['family']} | {NAMES.get(kind, kind)} | {s['passed']}/{s['samples']} | {low} | "
-                f"{_num(s['funnel_margin_min'], '.3f', False)} | {_num(s['funnel_margin_p1'], '.3f', False)} | "
-                f"{_num(s['error_after_T_p99_deg'], '.2e')} | {_num(s['error_after_T_max_deg'], '.2e')} | "
-                f"{_num(s['settle_0p01deg_p50_s'], '.1f')} / {_num(s['settle_0p01deg_p99_s'], '.1f')} | "
-                f"{_num(s['peak_torque_p50_Nm'], '.1f')} / {_num(s['peak_torque_max_Nm'], '.1f')} | "
-                f"{100 * s['time_at_limit_mean']:.2f} % | {_num(s['torque_tv_p50_Nm'], '.0f')} / "
-                f"{_num(s['torque_tv_p99_Nm'], '.0f')} |")
+            lines.append(f"| {c['family']} | {NAMES.get(kind, kind)} | " + " | ".join(f(s) for _, f in columns) + " |")
         for kind, why in c.get("refused", {}).items():
-            lines.append(f"| {c['family']} | {NAMES.get(kind, kind)} | refused: {why} |" + " |" * 9)
-    return lines
-
-
-def compact_table(comparisons: list[dict]) -> list[str]:
-    """The README's headline: fewer columns, the same numbers."""
-    lines = ["| stress family | controller | passed | 95 % lower bound | worst margin | p99 error after T [°] | "
-             "p99 settle [s] | peak τ [N m] | median TV(τ) [N m] |", "|---" * 9 + "|"]
-    for c in comparisons:
-        for kind, s in c["metrics"].items():
-            _, low = percents(s["pass_rate"], s["pass_rate_lower_95"])
-            lines.append(
-                f"| {c['family']} | {NAMES.get(kind, kind)} | {s['passed']}/{s['samples']} | {low} | "
-                f"{_num(s['funnel_margin_min'], '.3f', False)} | {_num(s['error_after_T_p99_deg'], '.2e')} | "
-                f"{_num(s['settle_0p01deg_p99_s'], '.1f')} | {_num(s['peak_torque_max_Nm'], '.1f')} | "
-                f"{_num(s['torque_tv_p50_Nm'], '.0f')} |")
+            lines.append(f"| {c['family']} | {NAMES.get(kind, kind)} | refused: {why} |" + " |" * (len(columns) - 1))
     return lines
 
 
@@ -83,7 +95,7 @@ def main(dirs: list[str], compact: bool = False) -> None:
         samples = sorted({c["samples"] for c in comparisons})
         print(f"\n### {name}: {', '.join(map(str, samples))} samples per controller and family, seed "
               f"{', '.join(map(str, seeds))}\n")
-        print("\n".join(compact_table(comparisons) if compact else table(comparisons)))
+        print("\n".join(table(comparisons, COMPACT, "stress family") if compact else table(comparisons)))
         if compact:
             continue
         print(f"\n#### {name}: pptc ahead, level or behind\n")
