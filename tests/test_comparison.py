@@ -351,20 +351,9 @@ def test_verdicts_follow_the_numbers():
 def test_ctrl_c_keeps_what_was_done_and_the_same_command_resumes(tmp_path, monkeypatch):
     """SIGINT right after the second batch reached a controller's samples.jsonl: exit 130, comparison.json says
     interrupted and holds the rows so far; the same command finishes the rest without redoing any row."""
-    import os
-    import signal
+    from tests.interrupt import interrupt_after_batches
 
-    from scenarios.campaign import folder
-
-    real, calls = folder._append_rows, [0]
-
-    def append_then_signal(path, rows):
-        real(path, rows)
-        calls[0] += 1
-        if calls[0] == 2:
-            os.kill(os.getpid(), signal.SIGINT)
-
-    monkeypatch.setattr(folder, "_append_rows", append_then_signal)
+    interrupt_after_batches(monkeypatch, 2)
     out = tmp_path / "int"
     assert main([*compare_args(out, samples=2, family="nominal"), "--batch", "1"]) == 130
     c = json.loads((out / "comparison.json").read_text())

@@ -199,19 +199,9 @@ def test_a_duplicated_row_is_corruption(reference, tmp_path, capsys):
 
 def test_an_interrupt_leaves_a_summary_that_agrees_with_the_rows(tmp_path, capsys, monkeypatch):
     """The signal arrives right after a batch reached samples.jsonl, before the campaign counted it."""
-    import os
+    from tests.interrupt import interrupt_after_batches
 
-    from scenarios.campaign import folder
-
-    real, calls = folder._append_rows, [0]
-
-    def append_then_signal(path, rows):
-        real(path, rows)
-        calls[0] += 1
-        if calls[0] == 2:
-            os.kill(os.getpid(), signal.SIGINT)
-
-    monkeypatch.setattr(folder, "_append_rows", append_then_signal)
+    interrupt_after_batches(monkeypatch, 2)
     out = tmp_path / "int"
     assert main(cli_args(out, samples=6)) == 130
     s = json.loads((out / "summary.json").read_text())
