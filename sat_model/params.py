@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from sat_model import _validate as v
+from sat_model.faults import FAULT_KINDS, check_faults, fault_from_mapping
 
 __all__ = [
     "Disturbance",
@@ -522,6 +523,7 @@ class SatelliteParams:
     panels: tuple[Panel, ...] = ()
     sensors: Sensors = field(default_factory=Sensors)
     disturbance: Disturbance = field(default_factory=Disturbance)
+    faults: tuple = ()  # scheduled faults (sat_model.faults): wheel_off, wheel_stuck, torque_drop, …
 
     def __post_init__(self) -> None:
         if not isinstance(self.hub, Hub):
@@ -540,6 +542,10 @@ class SatelliteParams:
             raise TypeError(f"sensors must be a Sensors, got {self.sensors!r}")
         if not isinstance(self.disturbance, Disturbance):
             raise TypeError(f"disturbance must be a Disturbance, got {self.disturbance!r}")
+        if isinstance(self.faults, str | bytes | Mapping) or not isinstance(self.faults, Sequence):
+            raise TypeError(f"faults must be a sequence of faults ({', '.join(FAULT_KINDS)}), got {self.faults!r}")
+        _set(self, "faults", tuple(self.faults))
+        check_faults(self.faults, len(self.wheels))
 
     @property
     def wheels(self) -> tuple[ReactionWheel, ...]:
@@ -711,7 +717,7 @@ def _actuator(data: Any, where: str) -> IdealTorque | ReactionWheels:
 
 
 def _from_mapping(data: Mapping[str, Any], source: str) -> SatelliteParams:
-    top = _table(data, source, {"hub", "panels", "actuator", "sensors", "disturbance"}, {"hub", "actuator"})
+    top = _table(data, source, {"hub", "panels", "actuator", "sensors", "disturbance", "faults"}, {"hub", "actuator"})
     hub = _build(Hub, top["hub"], f"{source} [hub]")
     raw_panels = top.get("panels", [])
     if not isinstance(raw_panels, list):
@@ -734,9 +740,13 @@ def _from_mapping(data: Mapping[str, Any], source: str) -> SatelliteParams:
         except (TypeError, ValueError) as exc:
             raise type(exc)(f"{source} [sensors]: {exc}") from None
     disturbance = _disturbance(top["disturbance"], source) if "disturbance" in top else Disturbance()
+    raw_faults = top.get("faults", [])
+    if not isinstance(raw_faults, list):
+        raise TypeError(f"{source}: faults must be an array of tables ([[faults]]), got {raw_faults!r}")
+    faults = tuple(fault_from_mapping(f, f"faults[{i}]", source) for i, f in enumerate(raw_faults))
     try:
         return SatelliteParams(
-            hub=hub, actuator=actuator, panels=panels, sensors=sensors, disturbance=disturbance
+            hub=hub, actuator=actuator, panels=panels, sensors=sensors, disturbance=disturbance, faults=faults
         )
     except (TypeError, ValueError) as exc:
         raise type(exc)(f"{source}: {exc}") from None

@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike
 
 from sat_model.actuators import applied_torque_into, apply_into, command_into
 from sat_model.attitude import mrp_to_quat, quat_to_dcm, quat_to_mrp
+from sat_model.faults import pack_actuator_faults
 from sat_model.mjcf import PhysicsOptions, build_mjcf, prefix
 from sat_model.params import SatelliteParams
 from sat_model.sensors import SensorSuite, sense_into
@@ -81,6 +82,7 @@ class BatchArrays(NamedTuple):
     dist_phase: np.ndarray  # (N, 3)
     dist_varies: bool
     dist_pulses: np.ndarray  # (N, 5M): M torque pulses per satellite, each (τ_x, τ_y, τ_z, start, end); zero padded
+    faults: np.ndarray  # (N, 5F): the actuator faults (sat_model.faults.pack_actuator_faults)
     sensors: SensorSuite  # the star trackers' and gyros' parameters, state and noise
 
 
@@ -288,10 +290,13 @@ class SatelliteBatch:
         self._dist_phase = np.array([d.phase for d in dist])
         self._dist_varies = bool(np.any(self._dist_amp != 0.0))
         self._dist_pulses = _pack_pulses(dist)
-        self._per_step = self._has_wheels or self._dist_varies or self._dist_pulses.shape[1] > 0
+        self._faults = pack_actuator_faults([p.faults for p in self.params])
+        self._per_step = (self._has_wheels or self._dist_varies or self._dist_pulses.shape[1] > 0
+                          or self._faults.shape[1] > 0)
         self.sensors = SensorSuite([p.sensors for p in self.params],
                                    streams=[i if p.sensors.stream is None else p.sensors.stream
-                                            for i, p in enumerate(self.params)])
+                                            for i, p in enumerate(self.params)],
+                                   faults=[p.faults for p in self.params])
         self._mq = np.zeros(self.model.nv)
 
     # ------------------------------------------------------------------------------------------------------
@@ -370,6 +375,8 @@ class SatelliteBatch:
         self._tau_cmd = np.zeros((n, 3))
         self._u_cmd = np.zeros((n, w))
         self._u_applied = np.zeros((n, w))
+        self._u_motor = np.zeros((n, w))
+        self._tau_out = np.zeros((n, 3))
         self.sensors.reset()
         self._sensor_k, self._sensor_state, self._sensor_q = 0, self.sensors.initial_state(), np.zeros((n, 4))
         self._warnings0 = d.warning.number[_BAD_STATE_WARNINGS].tobytes()
@@ -461,15 +468,17 @@ class SatelliteBatch:
 
     @property
     def torque_B(self) -> np.ndarray:
-        """Actuator torque on the hub in B (after saturation; for wheels ``-G u``), N m, shape (N, 3)."""
+        """Actuator torque on the hub in B (after saturation and the faults on; for wheels ``-G u`` with u what the
+        motors give), N m, shape (N, 3)."""
         out = np.empty((self.n, 3))
-        applied_torque_into(self._tau_cmd, self._G, self._u_applied, out)
+        applied_torque_into(self._tau_out, self._G, self._u_motor, out)
         return out
 
     @property
     def wheel_torque(self) -> np.ndarray:
-        """Applied wheel motor torques (after torque and speed limits), N m, shape (N, W)."""
-        return self._u_applied.copy()
+        """Wheel motor torques (after torque and speed limits and the faults on: 0 for a wheel that is off), N m,
+        shape (N, W)."""
+        return self._u_motor.copy()
 
     def conserved_quantities(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``H_N`` (K, N, 3) and ``energy`` (K, N) at K states (rows of the whole model's qpos, qvel), from
@@ -520,9 +529,10 @@ class SatelliteBatch:
         """Write actuator and disturbance inputs for the step that starts at ``t``."""
         d = self.data
         apply_into(float(t), float(self.model.opt.timestep), self._tau_cmd, self._u_cmd, d.qvel, self._iv_rot,
-                   self._iv_wheel, self._ia_wheel, self._wheel_speed_limit, self._dist_const, self._dist_amp,
-                   self._dist_freq, self._dist_phase, self._dist_varies, self._dist_pulses, d.qfrc_applied, d.ctrl,
-                   self._u_applied)
+                   self._iv_wheel, self._ia_wheel, self._torque_limit, self._wheel_torque_limit,
+                   self._wheel_speed_limit, self._wheel_spin_inertia, self._dist_const, self._dist_amp,
+                   self._dist_freq, self._dist_phase, self._dist_varies, self._dist_pulses, self._faults,
+                   d.qfrc_applied, d.ctrl, self._tau_out, self._u_applied, self._u_motor)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps (``n * timestep`` seconds) with the current commands."""
@@ -559,6 +569,7 @@ class SatelliteBatch:
         d = self.data
         sense_into(self._sensor_k, float(dt), d.qpos, d.qvel, self._iq_quat, self._iv_rot, self._iv_wheel,
                    self.sensors.st_f, self.sensors.schedule(dt), self.sensors.outages, self.sensors.gyro_f,
+                   self.sensors.bias_steps,
                    self.sensors.block(1)[0], self._sensor_state, self._sensor_q, info, om, ws, qt, wt)
         self._sensor_k += 1
         stamp = np.where(info[:, 0] > 0, info[:, 1], np.nan)
@@ -574,7 +585,7 @@ class SatelliteBatch:
             G_pinv=self._G_pinv, wheel_torque_limit=self._wheel_torque_limit, wheel_speed_limit=self._wheel_speed_limit,
             wheel_spin_inertia=self._wheel_spin_inertia, dist_const=self._dist_const, dist_amp=self._dist_amp,
             dist_freq=self._dist_freq, dist_phase=self._dist_phase, dist_varies=self._dist_varies,
-            dist_pulses=self._dist_pulses,
+            dist_pulses=self._dist_pulses, faults=self._faults,
             sensors=self.sensors,
         )
 

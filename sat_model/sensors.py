@@ -37,6 +37,7 @@ from sat_model.attitude_kernels import (
     quat_to_rotation_vector_into,
     rotation_vector_to_quat_into,
 )
+from sat_model.faults import outage_windows, pack_bias_steps
 
 __all__ = ["NOISE_PER_SAMPLE", "SENSOR_STATE", "SensorSuite", "latency_steps", "period_steps", "sense_into"]
 
@@ -86,10 +87,17 @@ def _star_tracker(k, dt, j, q, st_f, st_i, outages, noise, state, q_st, st_info)
 
 
 @njit(cache=True, error_model="numpy")
-def _gyro(k, dt, j, q, w_true, gyro_f, noise, state, omega_out):
-    """This sample's integrated rate plus bias and noise; the bias takes its random-walk step."""
+def _gyro(k, dt, j, q, w_true, gyro_f, bias_steps, noise, state, omega_out):
+    """This sample's integrated rate plus bias and noise; the bias takes its random-walk step. A bias step on at the
+    sample time adds its bias (``bias_steps`` (N, 5G): rows b (3), start, end)."""
     s = state[j]
     sv, su = gyro_f[j, 0], gyro_f[j, 1]
+    t = k * dt
+    step = np.zeros(3)
+    for g in range(bias_steps.shape[1] // 5):
+        if bias_steps[j, 5 * g + 3] <= t < bias_steps[j, 5 * g + 4]:
+            for i in range(3):
+                step[i] += bias_steps[j, 5 * g + i]
     phi, dq = np.empty(3), np.empty(4)
     if k > 0:
         quat_conj_multiply_into(s[_Q_PREV : _Q_PREV + 4], q, dq)
@@ -98,23 +106,24 @@ def _gyro(k, dt, j, q, w_true, gyro_f, noise, state, omega_out):
         for i in range(3):
             b_old = s[_BIAS + i]
             b_new = b_old + su * math.sqrt(dt) * noise[j, 6 + i]
-            omega_out[j, i] = phi[i] / dt + 0.5 * (b_old + b_new) + white * noise[j, 3 + i]
+            omega_out[j, i] = phi[i] / dt + 0.5 * (b_old + b_new) + white * noise[j, 3 + i] + step[i]
             s[_BIAS + i] = b_new
     else:
         for i in range(3):
-            omega_out[j, i] = w_true[j, i] + s[_BIAS + i] + sv / math.sqrt(dt) * noise[j, 3 + i]
+            omega_out[j, i] = w_true[j, i] + s[_BIAS + i] + sv / math.sqrt(dt) * noise[j, 3 + i] + step[i]
     for i in range(4):
         s[_Q_PREV + i] = q[i]
 
 
 @njit(cache=True, error_model="numpy")
-def sense_into(k, dt, qpos, qvel, iq_quat, iv_rot, iv_wheel, st_f, st_i, outages, gyro_f, noise, state, q_st,
-               st_info, omega_out, wheel_out, q_true, omega_true):
+def sense_into(k, dt, qpos, qvel, iq_quat, iv_rot, iv_wheel, st_f, st_i, outages, gyro_f, bias_steps, noise, state,
+               q_st, st_info, omega_out, wheel_out, q_true, omega_true):
     """The measurements of N satellites at sample k (time k·dt).
 
     Parameters (per satellite j): ``st_f`` (N, 9) √R row by row; ``st_i`` (N, 2) the star tracker's period and
     latency in samples; ``outages`` (N, 2M) its outage windows (start, end) in s (empty windows pad);
-    ``gyro_f`` (N, 2) σ_v, σ_u; ``noise`` (N, 9) this sample's standard normal deviates; ``state`` (N, 13) the
+    ``gyro_f`` (N, 2) σ_v, σ_u; ``bias_steps`` (N, 5G) the gyro's bias steps (b (3), start, end; zero rows pad);
+    ``noise`` (N, 9) this sample's standard normal deviates; ``state`` (N, 13) the
     sensors' state (:meth:`SensorSuite.initial_state`), advanced here.
 
     Outputs: ``q_st`` (N, 4) the star-tracker sample delivered now (unchanged when none is), ``st_info``
@@ -135,7 +144,7 @@ def sense_into(k, dt, qpos, qvel, iq_quat, iv_rot, iv_wheel, st_f, st_i, outages
         for i in range(3):
             omega_true[j, i] = qvel[iv_rot[j, i]]
         _star_tracker(k, dt, j, q, st_f, st_i, outages, noise, state, q_st, st_info)
-        _gyro(k, dt, j, q, omega_true, gyro_f, noise, state, omega_out)
+        _gyro(k, dt, j, q, omega_true, gyro_f, bias_steps, noise, state, omega_out)
         for i in range(iv_wheel.shape[1]):
             wheel_out[j, i] = qvel[iv_wheel[j, i]]
 
@@ -167,20 +176,26 @@ class SensorSuite:
         One per satellite.
     streams : sequence of int
         Per satellite: the stream of its noise ``SeedSequence``.
+    faults : sequence of tuple, optional
+        Per satellite: its scheduled faults (:mod:`sat_model.faults`); the star-tracker outages and gyro bias
+        steps among them are the sensors'.
     """
 
-    def __init__(self, sensors: Sequence, streams: Sequence[int]):
+    def __init__(self, sensors: Sequence, streams: Sequence[int], faults: Sequence = ()):
         self.sensors = list(sensors)
+        faults = list(faults) or [()] * len(self.sensors)
         self.streams = [int(k) for k in streams]
         st = [s.star_tracker for s in self.sensors]
         gy = [s.gyro for s in self.sensors]
         self.st_f = np.ascontiguousarray(np.stack([x.sqrt_covariance_B.ravel() for x in st]))
         self.gyro_f = np.array([[g.angle_random_walk, g.rate_random_walk] for g in gy], dtype=float)
-        m = max(1, max(len(x.outages) for x in st))
+        windows = [x.outages + outage_windows(f) for x, f in zip(st, faults, strict=True)]
+        m = max(1, max(len(w) for w in windows))
         self.outages = np.zeros((len(st), 2 * m))
-        for j, x in enumerate(st):
-            for i, (a, b) in enumerate(x.outages):
+        for j, w in enumerate(windows):
+            for i, (a, b) in enumerate(w):
                 self.outages[j, 2 * i : 2 * i + 2] = (a, b)
+        self.bias_steps = pack_bias_steps(faults)
         self.noisy = np.array([x.noisy or g.angle_random_walk > 0 or g.rate_random_walk > 0 for x, g in zip(st, gy,
                                                                                                             strict=True)])
         self.any = bool(self.noisy.any())

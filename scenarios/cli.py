@@ -552,7 +552,7 @@ def add_montecarlo_parser(sub) -> None:
                     f"{DEFAULT_REQUIRED}: {_zero_failure_samples(DEFAULT_REQUIRED)} samples without a failure); "
                     "1 = not shown (failures, or too few samples: the table says how many would do); 2 = bad input; "
                     "130 = interrupted.")
-    sp.add_argument("name", help="scenario name: slew, slew3d or track")
+    sp.add_argument("name", help="scenario name: slew, slew3d, slew-rw or track")
     sp.add_argument("--samples", type=int, metavar="N",
                     help=f"number of samples (default: the config's, {DEFAULT_SAMPLES} built in); a larger N extends "
                          "a campaign")
@@ -722,7 +722,7 @@ def scenario_config_header(scenario: Scenario) -> str:
 # What `pptc compare` runs, by scenario (the help text says it without importing the scenarios; a test checks it
 # against each scenario's `controllers`).
 COMPARE_CONTROLLERS = {
-    ("slew", "slew3d", "track"): ("pptc", "mrp-feedback", "dsc", "ppc-exp"),
+    ("slew", "slew3d", "slew-rw", "track"): ("pptc", "mrp-feedback", "dsc", "ppc-exp"),
     ("paper-ex2",): ("proposed", "dsc", "ppc-exp", "ablation-constant-leakage", "ablation-exp-funnel",
                      "ablation-constant-rate"),
 }
@@ -844,12 +844,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("compare", help="run every controller of a scenario, one table",
                         description=_compare_description())
-    sp.add_argument("name", help="scenario name: slew, slew3d, track or paper-ex2")
+    sp.add_argument("name", help="scenario name: slew, slew3d, slew-rw, track or paper-ex2")
     _run_options(sp, single=False)
     sp.add_argument("--samples", type=int, metavar="N",
                     help="compare over N dispersed samples instead of one run: every controller runs the same "
                          "campaign (`pptc montecarlo`) into DIR/CONTROLLER/, DIR/comparison.json holds the table; "
-                         "rerunning the same command resumes, a larger N extends (slew, slew3d, track; DIR defaults "
+                         "rerunning the same command resumes, a larger N extends (slew, slew3d, slew-rw, track; DIR "
+                         "defaults "
                          "to runs/compare-NAME-FAMILY; --set then takes campaign keys and the scenario's: "
                          "controller.K=...)")
     sp.add_argument("--stress", metavar="FAMILY",

@@ -197,7 +197,8 @@ _EX2 = (
 
 ARRAYS: dict[str, tuple[Array, ...]] = {"attitude": _ATTITUDE, "open-loop": _OPEN_LOOP, "paper-ex1": _EX1,
                                         "paper-ex2": _EX2}
-KIND_OF_SCENARIO = {"slew": "attitude", "slew3d": "attitude", "track": "attitude", "open-loop": "open-loop",
+KIND_OF_SCENARIO = {"slew": "attitude", "slew3d": "attitude", "slew-rw": "attitude", "track": "attitude",
+                    "open-loop": "open-loop",
                     "paper-ex1": "paper-ex1", "paper-ex2": "paper-ex2"}
 
 

@@ -33,6 +33,7 @@ SCENARIOS: dict[str, str] = {
     "open-loop": "scenarios.attitude.open_loop:SCENARIO",
     "slew": "scenarios.attitude.scenarios:SLEW",
     "slew3d": "scenarios.attitude.scenarios:SLEW3D",
+    "slew-rw": "scenarios.attitude.scenarios:SLEW_RW",
     "track": "scenarios.attitude.scenarios:TRACK",
 }
 

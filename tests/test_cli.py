@@ -189,7 +189,7 @@ def test_recording_of_example1_holds_the_run(tmp_path):
     assert any(t_ == 10.0 and "status completed" in e for t_, e in events)
 
 
-@pytest.mark.parametrize("name", ["paper-ex1", "paper-ex2", "slew", "slew3d", "track", "open-loop"])
+@pytest.mark.parametrize("name", ["paper-ex1", "paper-ex2", "slew", "slew3d", "slew-rw", "track", "open-loop"])
 def test_scenario_config_files_are_complete_and_current(name):
     """scenarios/configs/NAME.toml holds every parameter with a comment and equals the defaults."""
     from scenarios.cli import CONFIG_DIR, scenario_config_header

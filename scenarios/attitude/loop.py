@@ -42,6 +42,7 @@ from sat_model.attitude_kernels import mrp_subtract_into, mrp_to_dcm_into, princ
 from sat_model.satellite import SatelliteBatch, read_state_into
 from sat_model.sensors import sense_into
 from scenarios.attitude.control import FUNNEL_WIDTH, AttitudeController
+from scenarios.attitude.fdir import FdirParams, detect_into, fdir_report, fdir_state
 from scenarios.attitude.guidance import Guidance
 from scenarios.attitude.metrics import N_KEPT, MetricsSetup, accumulate, accumulate_funnel, finalize, new_accumulators
 from scenarios.attitude.navigation import NAV_SIGNALS, Estimate
@@ -72,16 +73,19 @@ def truth_layout(n_panels: int, n_wheels: int) -> pptc.StateLayout:
         ("sigma_hat_BN", (3,)), ("omega_hat_BN_B", (3,)), ("e_nav", (3,)), ("knowledge_error_B", (3,)),
         ("knowledge_error_deg", ()), *NAV_SIGNALS.fields,
         ("torque_deficit_B", (3,)), ("funnel_relaxation", (3,)), ("funnel_phase", (3,)), ("funnel_events", (3,)),
+        ("fdir_residual", (n_wheels,)), ("wheel_isolated", (n_wheels,)),
     ))
 
 
 # ----------------------------------------------------------------------------------------- flat buffers
 # sat_i columns: quaternion (4), rotational dofs (3), hinge angles (P), hinge rates (P), wheel speeds (W),
-# wheel motors (W). sat_f columns: torque limit (3), wheel torque limit (W), wheel speed limit (W),
-# disturbance constant (3), amplitude (3), frequency, phase (3), torque pulses (5M: M pulses, each τ (3), start,
-# end; see sat_model.actuators.apply_into). The sensors' parameters are the tuple
+# wheel motors (W). sat_f columns: torque limit (3), wheel torque limit (W), wheel speed limit (W), wheel spin
+# inertia (W), disturbance constant (3), amplitude (3), frequency, phase (3), torque pulses (5M: M pulses, each
+# τ (3), start, end; see sat_model.actuators.apply_into). The sensors' parameters are the tuple
 # sens_p = (√R (N, 9), star-tracker period and latency in control steps (N, 2), outages (N, 2M), gyro σ_v, σ_u
-# (N, 2)) and their state sens_s (N, 13) (sat_model.sensors).
+# (N, 2), gyro bias steps (N, 5G)) and their state sens_s (N, 13) (sat_model.sensors). The actuator faults are
+# fault_f (N, 5F) (sat_model.faults.pack_actuator_faults); the wheel-failure detector's parameters fdir_p (4,) and
+# state fdir_s (N, ·) (scenarios.attitude.fdir).
 @njit(cache=True, inline="always", error_model="numpy")
 def _addresses(sat_i, P, W):
     """(iq_quat, iv_rot, iq_panel, iv_panel, iv_wheel, ia_wheel): column views of sat_i."""
@@ -91,10 +95,10 @@ def _addresses(sat_i, P, W):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _constants(sat_f, W):
-    """(torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase, d_pulses)."""
-    o = 3 + 2 * W
-    return (sat_f[:, 0:3], sat_f[:, 3 : 3 + W], sat_f[:, 3 + W : o], sat_f[:, o : o + 3], sat_f[:, o + 3 : o + 6],
-            sat_f[:, o + 6], sat_f[:, o + 7 : o + 10], sat_f[:, o + 10 :])
+    """(torque_limit, u_limit, speed_limit, spin_inertia, d_const, d_amp, d_freq, d_phase, d_pulses)."""
+    o = 3 + 3 * W
+    return (sat_f[:, 0:3], sat_f[:, 3 : 3 + W], sat_f[:, 3 + W : 3 + 2 * W], sat_f[:, 3 + 2 * W : o],
+            sat_f[:, o : o + 3], sat_f[:, o + 3 : o + 6], sat_f[:, o + 6], sat_f[:, o + 7 : o + 10], sat_f[:, o + 10 :])
 
 
 N_NAV = NAV_SIGNALS.size
@@ -102,7 +106,8 @@ MEAS_WIDTH = 4 + 2 + 3 + 4 + 3  # per satellite, besides the wheels: q_st, st_in
 
 
 def _bus_size(n: int, W: int, n_sig: int) -> int:
-    return n * (MEAS_WIDTH + W + 3 + 3 + W + 3 + 3 + 3 + W + W + 3 + n_sig + N_NAV + 3 + FUNNEL_WIDTH) + 9
+    return n * (MEAS_WIDTH + W + 3 + 3 + W + 3 + 3 + 3 + W + W + 3 + n_sig + N_NAV + 3 + FUNNEL_WIDTH + 3 + W + 3
+                + 2 * W) + 9
 
 
 @njit(cache=True, error_model="numpy")
@@ -110,7 +115,9 @@ def _bus(bus, n, W, n_sig):
     """Views of the per-step signals: (meas, est, ref, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, sig,
     nav_sig, deficit, funnel); meas = (star-tracker q_BN, its delivery (N, 2), gyro ω̃, wheel speeds, ideal q_BN,
     ideal ω_BN_B), est = (σ̂_BN, ω̂_BN_B, wheel speeds); deficit (N, 3) the torque the actuator did not apply
-    (0 where it cut nothing), funnel (N, FUNNEL_WIDTH) the controller's funnel output."""
+    (0 where it cut nothing), funnel (N, FUNNEL_WIDTH) the controller's funnel output; truth = (τ_out (N, 3) the
+    ideal actuator's torque, u_motor (N, W) what the motors give, τ_true (N, 3) the actuator torque on the hub,
+    fdir (N, 2W) the detector's residuals and isolated flags)."""
     ref = bus[0:9].reshape((3, 3))
     o = 9
     q = bus[o : o + 4 * n].reshape((n, 4))
@@ -150,8 +157,16 @@ def _bus(bus, n, W, n_sig):
     deficit = bus[o : o + 3 * n].reshape((n, 3))
     o += 3 * n
     funnel = bus[o : o + FUNNEL_WIDTH * n].reshape((n, FUNNEL_WIDTH))
+    o += FUNNEL_WIDTH * n
+    tau_out = bus[o : o + 3 * n].reshape((n, 3))
+    o += 3 * n
+    u_motor = bus[o : o + W * n].reshape((n, W))
+    o += W * n
+    tau_true = bus[o : o + 3 * n].reshape((n, 3))
+    o += 3 * n
+    fdir = bus[o : o + 2 * W * n].reshape((n, 2 * W))
     return ((q, st, w, ws, qt, wt), (es, ew, ews), ref, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, sig,
-            nav_sig, deficit, funnel)
+            nav_sig, deficit, funnel, (tau_out, u_motor, tau_true, fdir))
 
 
 # ----------------------------------------------------------------------------------------- the phases
@@ -159,19 +174,21 @@ def _bus(bus, n, W, n_sig):
 def _sense(k, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, meas, P, W):
     """The measurements of every satellite at control step k (this step's noise row)."""
     iq_quat, iv_rot, _, _, iv_wheel, _ = _addresses(sat_i, P, W)
-    st_f, st_i, outages, gyro_f = sens_p
-    sense_into(k, dt, qpos, qvel, iq_quat, iv_rot, iv_wheel, st_f, st_i, outages, gyro_f, noise[k % noise.shape[0]],
-               sens_s, meas[0], meas[1], meas[2], meas[3], meas[4], meas[5])
+    st_f, st_i, outages, gyro_f, bias_steps = sens_p
+    sense_into(k, dt, qpos, qvel, iq_quat, iv_rot, iv_wheel, st_f, st_i, outages, gyro_f, bias_steps,
+               noise[k % noise.shape[0]], sens_s, meas[0], meas[1], meas[2], meas[3], meas[4], meas[5])
 
 
-def _actuate_t(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, first, P, W, n_sig):
-    """Limits and wheels (command_into, when ``first``), then the inputs of the physics step at t_phys; a stopped
-    satellite, or a non-finite command, gets zero torque. With ``first``, also what the actuator did not apply of
-    the command (the controller's report at the next step)."""
+def _actuate_t(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, fault_f, G, G_pinv, flags, bus, first, P, W, n_sig):
+    """Limits and wheels (command_into, when ``first``), then the inputs of the physics step at t_phys (the faults
+    on then included); a stopped satellite, or a non-finite command, gets zero torque. With ``first``, also what the
+    actuator did not apply of the command (the controller's report at the next step: what the drives know, so a
+    wheel that is off is not in it) and the torque on the hub."""
     n = sat_i.shape[0]
     _, iv_rot, _, _, iv_wheel, ia_wheel = _addresses(sat_i, P, W)
-    torque_limit, u_limit, speed_limit, d_const, d_amp, d_freq, d_phase, d_pulses = _constants(sat_f, W)
-    _, _, _, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, _, _, deficit, _ = _bus(bus, n, W, n_sig)
+    torque_limit, u_limit, speed_limit, spin, d_const, d_amp, d_freq, d_phase, d_pulses = _constants(sat_f, W)
+    _, _, _, cmd, tau_in, tau_cmd, u_cmd, u_applied, tau_applied, _, _, deficit, _, truth = _bus(bus, n, W, n_sig)
+    tau_out, u_motor, tau_true, _ = truth
     varies = False
     for j in range(n):
         for i in range(3):
@@ -180,19 +197,23 @@ def _actuate_t(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus,
             varies = varies or d_amp[j, i] != 0.0
     if first:
         command_into(tau_in, torque_limit, G_pinv, u_limit, tau_cmd, u_cmd, flags[:, CLIPPED])
-    apply_into(t_phys, h, tau_cmd, u_cmd, qvel, iv_rot, iv_wheel, ia_wheel, speed_limit, d_const, d_amp, d_freq,
-               d_phase, varies, d_pulses, qfrc, ctrl, u_applied)
+    apply_into(t_phys, h, tau_cmd, u_cmd, qvel, iv_rot, iv_wheel, ia_wheel, torque_limit, u_limit, speed_limit, spin,
+               d_const, d_amp, d_freq, d_phase, varies, d_pulses, fault_f, qfrc, ctrl, tau_out, u_applied, u_motor)
     if first:
-        applied_torque_into(tau_cmd, G, u_applied, tau_applied)
-        _deficit_into(tau_in, tau_applied, u_cmd, u_applied, flags, deficit)
+        applied_torque_into(tau_out, G, u_applied, tau_applied)
+        applied_torque_into(tau_out, G, u_motor, tau_true)
+        _deficit_into(tau_in, tau_applied, tau_cmd, u_cmd, u_applied, flags, deficit)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _deficit_into(tau_in, tau_applied, u_cmd, u_applied, flags, deficit):
-    """τ asked − τ applied (N, 3) where a limit cut the command or a wheel at its speed limit was held, else exactly
-    0 (with wheels, τ asked and τ applied differ by rounding even when nothing was cut)."""
+def _deficit_into(tau_in, tau_applied, tau_cmd, u_cmd, u_applied, flags, deficit):
+    """τ asked − τ applied (N, 3) where a limit cut the command (a dropped limit too) or a wheel at its speed limit
+    was held, else exactly 0 (with wheels, τ asked and τ applied differ by rounding even when nothing was cut)."""
     for j in range(tau_in.shape[0]):
         cut = flags[j, CLIPPED] != 0
+        if u_cmd.shape[1] == 0:
+            for i in range(3):
+                cut = cut or tau_applied[j, i] != tau_cmd[j, i]
         for w in range(u_cmd.shape[1]):
             cut = cut or u_applied[j, w] != u_cmd[j, w]
         for i in range(3):
@@ -204,10 +225,10 @@ def _deficit_into(tau_in, tau_applied, u_cmd, u_applied, flags, deficit):
 _actuate = instantiate(_actuate_t)
 
 
-def _apply_step_t(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, P, W, n_sig):
-    """The inputs of one physics step within a period: the command held, the wheels' speed limits and the
-    disturbance at this step."""
-    _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, False, P, W, n_sig)
+def _apply_step_t(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, fault_f, G, G_pinv, flags, bus, P, W, n_sig):
+    """The inputs of one physics step within a period: the command held, the wheels' speed limits, the faults and
+    the disturbance at this step."""
+    _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, fault_f, G, G_pinv, flags, bus, False, P, W, n_sig)
 
 
 apply_step = instantiate(_apply_step_t)
@@ -228,7 +249,7 @@ def _log_shared(k, t, qpos, qvel, ref, rho, shared):
 
 @njit(cache=True, error_model="numpy")
 def _log_row(row, q, w, ref, s_br, tau, cmd, pa, pr, ws, err_deg, s_hat, w_hat, s_hr, s_kn, know_deg, nav_sig, deficit,
-             funnel, P, W):
+             funnel, fdir, P, W):
     """One satellite's log row (the columns of :func:`truth_layout`)."""
     dcm = np.empty((3, 3))
     for i in range(4):
@@ -261,6 +282,9 @@ def _log_row(row, q, w, ref, s_br, tau, cmd, pa, pr, ws, err_deg, s_hat, w_hat, 
         row[o + i] = deficit[i]
     for i in range(funnel.size):  # funnel_relaxation, funnel_phase, funnel_events
         row[o + 3 + i] = funnel[i]
+    o += 3 + funnel.size
+    for i in range(2 * W):  # fdir_residual, wheel_isolated
+        row[o + i] = fdir[i]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -290,7 +314,8 @@ def _watch_t(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_in
     error of the estimate (what the law sees); the true error against ρ is a metric."""
     n = sat_i.shape[0]
     iq_quat, iv_rot, iq_panel, iv_panel, iv_wheel, _ = _addresses(sat_i, P, W)
-    _, est, ref, cmd, _, _, _, _, tau_applied, sig, nav_sig, deficit, funnel = _bus(bus, n, W, n_sig)
+    _, est, ref, cmd, _, _, _, _, _, sig, nav_sig, deficit, funnel, truth_sig = _bus(bus, n, W, n_sig)
+    tau_true, fdir = truth_sig[2], truth_sig[3]
     q, w = np.empty((n, 4)), np.empty((n, 3))
     pa, pr, ws = np.empty((n, P)), np.empty((n, P)), np.empty((n, W))
     read_state_into(qpos, qvel, iq_quat, iv_rot, iq_panel, iv_panel, iv_wheel, q, w, pa, pr, ws)
@@ -316,7 +341,7 @@ def _watch_t(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_in
         ratio_true, _ = _ratio(s_br, rho)
         if flags[j, ALIVE]:
             accumulate(acc[j], k, watch_i[W_K_AT_T], watch_i[W_K_AFTER_T], err_deg, ratio, ratio_true, know_deg,
-                       tau_applied[j], cmd[j], flags[j, CLIPPED] != 0, pa[j], ws[j])
+                       tau_true[j], cmd[j], flags[j, CLIPPED] != 0, pa[j], ws[j])
             accumulate_funnel(acc[j], k, err_deg, watch_f[W_PRECISION], _ratio_bent(s_hr, rho, funnel[j, 0:3]),
                               funnel[j, 0:3], funnel[j, 6:9], deficit[j])
             finite = math.isfinite(cmd[j, 0]) and math.isfinite(cmd[j, 1]) and math.isfinite(cmd[j, 2])
@@ -328,8 +353,8 @@ def _watch_t(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_in
                 stop_info[j, 0], stop_info[j, 1], stop_info[j, 2] = worst, abs(4.0 * s_hr[worst]), rho
                 stopped += 1
         if do_log:
-            _log_row(truth[k, j], q[j], w[j], ref, s_br, tau_applied[j], cmd[j], pa[j], pr[j], ws[j], err_deg,
-                     est[0][j], est[1][j], s_hr, s_kn, know_deg, nav_sig[j], deficit[j], funnel[j], P, W)
+            _log_row(truth[k, j], q[j], w[j], ref, s_br, tau_true[j], cmd[j], pa[j], pr[j], ws[j], err_deg,
+                     est[0][j], est[1][j], s_hr, s_kn, know_deg, nav_sig[j], deficit[j], funnel[j], fdir[j], P, W)
             for i in range(n_sig):
                 sig_log[k, j, i] = sig[j, i]
     return stopped
@@ -348,20 +373,22 @@ def _estimate_t(k, t, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, bus, nav_p, 
     GUIDE(t, guide_p, ref)
 
 
-def _command_t(k, t, dt, t_phys, h, qpos, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, bus, flags, model, design,
-               ctrl_s, watch_f, watch_i, acc, stop_info, shared, truth, sig_log, P, W, n_sig):
-    """control → actuate → watch (CONTROL is bound by :func:`compose`); returns the satellites stopped."""
-    _, est, ref, cmd, _, _, _, _, _, sig, _, deficit, funnel = _bus(bus, sat_i.shape[0], W, n_sig)
+def _command_t(k, t, dt, t_phys, h, qpos, qvel, qfrc, ctrl, sat_i, sat_f, fault_f, G, G_pinv, bus, flags, model,
+               design, ctrl_s, fdir_p, fdir_s, watch_f, watch_i, acc, stop_info, shared, truth, sig_log, P, W, n_sig):
+    """detect → control → actuate → watch (CONTROL is bound by :func:`compose`); returns the satellites stopped."""
+    _, est, ref, cmd, _, _, _, u_applied, _, sig, _, deficit, funnel, truth_sig = _bus(bus, sat_i.shape[0], W, n_sig)
+    _, u_limit, _, spin, _, _, _, _, _ = _constants(sat_f, W)
+    detect_into(t, dt, est[2], est[1], u_applied, flags[:, CLIPPED], G, spin, u_limit, fdir_p, fdir_s, G_pinv,
+                truth_sig[3])
     CONTROL(t, dt, est, ref, deficit, model, design, ctrl_s, cmd, funnel, sig)
-    _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, True, P, W, n_sig)
+    _actuate(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, fault_f, G, G_pinv, flags, bus, True, P, W, n_sig)
     return _watch(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_info, shared, truth, sig_log, P,
                   W, n_sig)
 
 
-def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl, warnings, sat_i, sat_f, G, G_pinv,
-           sens_p, sens_s, noise, bus, flags, nav_p, nav_s, guide_p, model, design, ctrl_s, watch_f, watch_i, acc,
-           stop_info, shared,
-           truth, sig_log, box):
+def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl, warnings, sat_i, sat_f, fault_f, G,
+           G_pinv, sens_p, sens_s, noise, bus, flags, nav_p, nav_s, guide_p, model, design, ctrl_s, fdir_p, fdir_s,
+           watch_f, watch_i, acc, stop_info, shared, truth, sig_log, box):
     """The loop as a compiled generator (ESTIMATE and COMMAND are bound by :func:`compose`).
 
     Every control step k: sense → navigate → guide → control → actuate → watch, then it yields the
@@ -387,9 +414,9 @@ def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl,
         t = k * dt
         if k > 0:
             ESTIMATE(k, t, dt, qpos, qvel, sat_i, sens_p, sens_s, noise, bus, nav_p, nav_s, guide_p, P, W, n_sig)
-        box[BOX_STOPPED] = COMMAND(k, t, dt, t_phys, h, qpos, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, bus, flags,
-                                   model, design, ctrl_s, watch_f, watch_i, acc, stop_info, shared, truth, sig_log,
-                                   P, W, n_sig)
+        box[BOX_STOPPED] = COMMAND(k, t, dt, t_phys, h, qpos, qvel, qfrc, ctrl, sat_i, sat_f, fault_f, G, G_pinv, bus,
+                                   flags, model, design, ctrl_s, fdir_p, fdir_s, watch_f, watch_i, acc, stop_info,
+                                   shared, truth, sig_log, P, W, n_sig)
         alive = False
         for j in range(flags.shape[0]):
             alive = alive or flags[j, ALIVE] != 0
@@ -398,7 +425,8 @@ def _run_t(n_steps, dt, h, n_sub, per_step, P, W, n_sig, qpos, qvel, qfrc, ctrl,
         if per_step:
             for i in range(n_sub):
                 if i > 0:
-                    apply_step(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, G, G_pinv, flags, bus, P, W, n_sig)
+                    apply_step(t_phys, h, qvel, qfrc, ctrl, sat_i, sat_f, fault_f, G, G_pinv, flags, bus, P, W,
+                               n_sig)
                 yield 1
                 t_phys += h
         else:
@@ -447,7 +475,8 @@ def _pack_satellites(A) -> tuple[np.ndarray, np.ndarray]:
                                                 axis=1), dtype=np.int64)
     sat_f = np.ascontiguousarray(np.concatenate(
         [A.torque_limit, A.wheel_torque_limit,
-         A.wheel_speed_limit, A.dist_const, A.dist_amp, A.dist_freq[:, None], A.dist_phase, A.dist_pulses], axis=1),
+         A.wheel_speed_limit, A.wheel_spin_inertia, A.dist_const, A.dist_amp, A.dist_freq[:, None], A.dist_phase,
+         A.dist_pulses], axis=1),
         dtype=float)
     return sat_i, sat_f
 
@@ -474,11 +503,13 @@ class AttitudeLoop:
     keep_state : bool
         With ``log``, also keep the whole model's ``qpos`` and ``qvel`` at every control step (``AttitudeResult``
         series ``qpos``, ``qvel``), for quantities MuJoCo derives from the state (energy, momentum).
+    fdir : FdirParams, optional
+        The wheel-failure detector (default: on, :class:`scenarios.attitude.fdir.FdirParams`'s defaults).
     """
 
     def __init__(self, batch: SatelliteBatch, navigation, guidance: Guidance, controller: AttitudeController, *,
                  period: float, t_final: float, yardstick: pptc.TimeFunction, metrics: MetricsSetup, log: bool = True,
-                 keep_state: bool = False):
+                 keep_state: bool = False, fdir: FdirParams | None = None):
         if not isinstance(controller, AttitudeController):
             raise TypeError(f"controller must follow the AttitudeController protocol, got {controller!r}")
         if controller.n_sat != batch.n:
@@ -494,6 +525,7 @@ class AttitudeLoop:
         self.setup = metrics
         self.log = bool(log)
         self.keep_state = bool(keep_state) and self.log
+        self.fdir = FdirParams() if fdir is None else fdir
         self._run = compose(type(navigation).kernel, type(guidance).kernel, type(controller).kernel)
         self.timing = LoopTiming()
 
@@ -565,6 +597,11 @@ class AttitudeLoop:
             status, message = Status.NON_FINITE, f"non-finite torque command at t = {t_stop:.6g} s"
         metrics = finalize(buf.acc[j], self.setup, _pulses_end(buf.A.dist_pulses[j], (self.n_steps - 1) * self.dt))
         metrics["timing"] = self.timing.as_dict(self.batch.n)
+        if self.batch.n_wheels:
+            p = self.batch.params[j]
+            metrics["fdir"] = fdir_report(buf.fdir_s[j], buf.G_pinv[j], p, self.fdir, self.dt,
+                                          int(buf.flags[j, STOP_K]) * self.dt if code else (self.n_steps - 1) * self.dt,
+                                          [w.name for w in p.wheels])
         if status == Status.COMPLETED:
             missed = [name for name, tgt in metrics["targets"].items() if not tgt["met"]]
             message = "completed: all targets met" if not missed else f"completed; targets missed: {', '.join(missed)}"
@@ -618,7 +655,10 @@ class _Buffers:
         self.sat_i, self.sat_f = _pack_satellites(A)
         self.noise = noise
         sens = b.sensors
-        self.sens_p = (sens.st_f, sens.schedule(loop.dt), sens.outages, sens.gyro_f)
+        self.sens_p = (sens.st_f, sens.schedule(loop.dt), sens.outages, sens.gyro_f, sens.bias_steps)
+        self.G_pinv = A.G_pinv.copy()  # the allocation: the detector rewrites a satellite's on isolating a wheel
+        self.fdir_p = loop.fdir.packed()
+        self.fdir_s = fdir_state(n, self.W)
         self.sens_s = sens.initial_state()
         self.bus = np.zeros(_bus_size(n, self.W, self.n_sig))
         self.flags = np.zeros((n, 4), dtype=np.int64)
@@ -648,11 +688,11 @@ class _Buffers:
         A = self.A
         model, design = loop.controller.params
         return (loop.n_steps, loop.dt, loop.h, loop.n_sub, loop.batch.applies_per_step, self.P, self.W, self.n_sig,
-                A.qpos, A.qvel, A.qfrc_applied, A.ctrl, A.warnings, self.sat_i, self.sat_f, A.G, A.G_pinv, self.sens_p,
-                self.sens_s, self.noise,
+                A.qpos, A.qvel, A.qfrc_applied, A.ctrl, A.warnings, self.sat_i, self.sat_f, A.faults, A.G,
+                self.G_pinv, self.sens_p, self.sens_s, self.noise,
                 self.bus, self.flags, loop.navigation.params, self.nav_s, loop.guidance.params, model, design,
-                self.ctrl_s, self.watch_f, self.watch_i, self.acc, self.stop_info, self.shared, self.truth,
-                self.sig_log, self.box)
+                self.ctrl_s, self.fdir_p, self.fdir_s, self.watch_f, self.watch_i, self.acc, self.stop_info,
+                self.shared, self.truth, self.sig_log, self.box)
 
     def estimate(self) -> Estimate:
         """The navigation estimate now (views into the bus)."""

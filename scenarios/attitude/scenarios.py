@@ -28,6 +28,7 @@ from sat_model.satellite import SatelliteBatch
 from sat_model.sensors import latency_steps, period_steps
 from scenarios.attitude.chains import AttitudeChain
 from scenarios.attitude.control import AttitudeController, DSCAttitude, MRPFeedback, PPTCAttitude
+from scenarios.attitude.fdir import FdirParams
 from scenarios.attitude.feasibility import Feasibility, feasibility, reference_samples
 from scenarios.attitude.guidance import GroundScan, Guidance, SmoothEigenaxisSlew, StepReference
 from scenarios.attitude.loop import SHARED_COLUMNS, AttitudeLoop, AttitudeResult, truth_layout
@@ -48,6 +49,7 @@ __all__ = [
     "ControllerConfig",
     "Slew3DConfig",
     "SlewConfig",
+    "SlewRWConfig",
     "TrackConfig",
     "build",
     "build_controller",
@@ -306,6 +308,7 @@ class SlewConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    fdir: FdirParams = field(default_factory=FdirParams)  # the wheel-failure detector (reaction wheels only)
     precision_deg: float = 0.01  # target: pointing error for all t ≥ T
     margin_target: float = 0.1  # target: funnel_margin_min
 
@@ -367,6 +370,18 @@ class Slew3DConfig(SlewConfig):
 
 
 @dataclass(frozen=True)
+class SlewRWConfig(SlewConfig):
+    """A 45° rest-to-rest slew about +z_B of the flexible spacecraft with four reaction wheels in a pyramid.
+
+    Sized for a wheel failure: the 60° slew of ``slew`` needs 23.8 N m of one motor (20 N m) once a wheel is lost;
+    the reference's torque scales with the angle, so 45° in the same 25 s needs at most 17.9 N m of any motor with
+    any 3 of the 4 wheels (8.9 N m with all four), as the feasibility check finds."""
+
+    spacecraft: SpacecraftConfig = field(default_factory=lambda: SpacecraftConfig(file="rw_spacecraft.toml"))
+    reference: ReferenceConfig = field(default_factory=lambda: ReferenceConfig(angle_deg=45.0))
+
+
+@dataclass(frozen=True)
 class TrackConfig(SlewConfig):
     """A two-axis ground-target scan with rates near 0.5°/s, prescribed time T = 30 s."""
 
@@ -422,13 +437,24 @@ class Built:
     yardstick: pptc.TimeFunction
     metrics: MetricsSetup
     feasibility: list[Feasibility]  # one per satellite: the maneuver against the actuator at this design
+    J0: np.ndarray  # (N, 3, 3) the controller's inertias
+    initial_sigma_BN: np.ndarray  # (N, 3)
 
     def loop(self, log: bool = True) -> AttitudeLoop:
         cfg = self.config
         batch = SatelliteBatch(self.params, spacing=0.0,
                                options=PhysicsOptions(integrator=cfg.physics.integrator, timestep=cfg.physics.timestep))
         return AttitudeLoop(batch, self.navigation, self.guidance, self.controller, period=cfg.control.period,
-                            t_final=cfg.t_final, yardstick=self.yardstick, metrics=self.metrics, log=log)
+                            t_final=cfg.t_final, yardstick=self.yardstick, metrics=self.metrics, log=log,
+                            fdir=cfg.fdir)
+
+    def feasibility_without(self, j: int, wheels: list[int]) -> Feasibility:
+        """Satellite j's feasibility report with the envelope of its healthy wheels only (after an isolation)."""
+        p = self.params[j]
+        keep = tuple(w for i, w in enumerate(p.wheels) if i not in wheels)
+        degraded = dataclasses.replace(p, actuator=dataclasses.replace(p.actuator, wheels=keep), faults=())
+        ref = reference_samples(self.config, self.guidance)
+        return feasibility(self.config, degraded, self.J0[j], ref, self.initial_sigma_BN[j])
 
 
 def _torque_limit(p: SatelliteParams) -> float:
@@ -459,7 +485,8 @@ def build(cfg: SlewConfig, params: list[SatelliteParams], *, nominal_inertia: np
     setup = MetricsSetup(dt=cfg.control.period, T=cfg.controller.T, n_steps=steps, precision_deg=cfg.precision_deg,
                          margin_target=cfg.margin_target, torque_limit=_torque_limit(params[0]),
                          n_panels=len(params[0].panels), n_wheels=len(params[0].wheels))
-    return Built(cfg, list(params), controller, navigation, guidance, yardstick, setup, feasible)
+    s0 = np.zeros((len(params), 3)) if initial_sigma_BN is None else np.asarray(initial_sigma_BN, dtype=float)
+    return Built(cfg, list(params), controller, navigation, guidance, yardstick, setup, feasible, J0, s0)
 
 
 def _feasibility(cfg: SlewConfig, params, J0, guidance, initial_sigma_BN) -> list[Feasibility]:
@@ -567,6 +594,10 @@ def run_batch(built: Built, ctx: RunContext, *, initial_sigma_BN=None, initial_o
 def _output(r: AttitudeResult, built: Built, j: int, name: str) -> RunOutput:
     feasible = built.feasibility[j]
     metrics = r.metrics | {"feasible": feasible.feasible}
+    fdir = metrics.get("fdir")
+    if fdir and fdir["detections"]:  # the feasibility check again, with the envelope the isolations left
+        after = built.feasibility_without(j, [d["wheel"] for d in fdir["detections"]])
+        fdir["feasible_after"], fdir["feasibility_after"] = after.feasible, after.message
     return RunOutput(status=r.status, message=r.message, metrics=metrics, timeseries=r.timeseries,
                      table=attitude_table({name: metrics}), extra={"config": built.config, "params": built.params[j]},
                      report={"feasibility": feasible.as_dict()})
@@ -607,6 +638,10 @@ SLEW = Scenario(name="slew", config_type=SlewConfig,
 SLEW3D = Scenario(name="slew3d", config_type=Slew3DConfig,
                   summary="Rest-to-rest 120 deg rotation about (1,1,1)/sqrt(3), prescribed time T = 50 s",
                   **_ATTITUDE)
+SLEW_RW = Scenario(name="slew-rw", config_type=SlewRWConfig,
+                   summary="Rest-to-rest 45 deg slew about +z_B of the flexible spacecraft on four reaction wheels "
+                           "(feasible with any 3), prescribed time T = 30 s",
+                   **_ATTITUDE)
 TRACK = Scenario(name="track", config_type=TrackConfig,
                  summary="Track a two-axis ground-target scan (rates near 0.5 deg/s), prescribed time T = 30 s",
                  **_ATTITUDE)

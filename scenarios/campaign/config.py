@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from scenarios.attitude.scenarios import Slew3DConfig, SlewConfig, TrackConfig
+from scenarios.attitude.scenarios import Slew3DConfig, SlewConfig, SlewRWConfig, TrackConfig
 from scenarios.attitude.targets import TARGETS
 from scenarios.config import ConfigError, apply_overrides, load_toml, to_toml
 from scenarios.runfolder import atomic_write_bytes
@@ -234,6 +234,13 @@ class Slew3DCampaign(MonteCarloConfig):
 
 
 @dataclass(frozen=True)
+class SlewRWCampaign(MonteCarloConfig):
+    """A Monte Carlo campaign over the ``slew-rw`` scenario (45° on four reaction wheels)."""
+
+    scenario: SlewRWConfig = field(default_factory=SlewRWConfig)  # the base scenario: nominal spacecraft, controller
+
+
+@dataclass(frozen=True)
 class TrackCampaign(MonteCarloConfig):
     """A Monte Carlo campaign over the ``track`` scenario (two-axis ground-target scan)."""
 
@@ -241,7 +248,7 @@ class TrackCampaign(MonteCarloConfig):
 
 
 CAMPAIGN_TYPES: dict[str, type[MonteCarloConfig]] = {
-    "slew": MonteCarloConfig, "slew3d": Slew3DCampaign, "track": TrackCampaign,
+    "slew": MonteCarloConfig, "slew3d": Slew3DCampaign, "slew-rw": SlewRWCampaign, "track": TrackCampaign,
 }
 
 
