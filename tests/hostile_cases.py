@@ -126,6 +126,21 @@ V = [
 for key, vals in V:
     for v in vals:
         case("value", ["run", "slew", *S, "--set", f"{key}={v}", "--out", f"v-{len(cases)}"], f"v-{len(cases)}")
+FAULTS = [  # hostile [[faults]] tables, through spacecraft.overrides of the reaction-wheel slew
+    '{kind = "wheel_of", wheel = 1, start = 5.0}',
+    '{kind = "wheel_off", wheel = 1, start = 5.0, end = 2.0}',
+    '{kind = "wheel_off", wheel = 4, start = 5.0}',
+    '{kind = "wheel_off", wheel = -1, start = 5.0}',
+    '{kind = "wheel_off", wheel = 1, start = nan}',
+    '{kind = "torque_drop", factor = 0.0, start = 5.0}',
+    '{kind = "torque_drop", factor = 1.5, start = 5.0}',
+    '{kind = "gyro_bias_step", bias_B = [1e-5, 0.0], start = 5.0}',
+    '{kind = "wheel_off", wheel = 1, start = 5.0}, {kind = "wheel_stuck", wheel = 1, start = 8.0}',
+    '{kind = "star_tracker_outage", start = 5.0, wheel = 1}',
+]
+for f in FAULTS:
+    ov = "spacecraft.overrides=['faults = [" + f + "]']"
+    case("faults", ["run", "slew-rw", *S, "--set", ov, "--out", f"f-{len(cases)}"], f"f-{len(cases)}")
 for item in ["t_final", "=1", "nope=1", "controller.=1", "t_final.x=1", ".t_final=1", "controller=1", "=", ""]:
     case("--set syntax", ["run", "slew", *S, "--set", item, "--out", f"s-{len(cases)}"], f"s-{len(cases)}")
 for f in [

@@ -82,6 +82,10 @@ def _isolate(j, w, G, G_pinv, isolated):
             for i in range(3):
                 Gh[i, c] = 0.0
     G_pinv[j] = np.linalg.pinv(Gh)
+    for c in range(G.shape[2]):  # exactly nothing for an isolated wheel (the SVD leaves rounding in its row)
+        if isolated[c] or c == w:
+            for i in range(3):
+                G_pinv[j, c, i] = 0.0
 
 
 @njit(cache=True, error_model="numpy")

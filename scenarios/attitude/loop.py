@@ -44,7 +44,15 @@ from sat_model.sensors import sense_into
 from scenarios.attitude.control import FUNNEL_WIDTH, AttitudeController
 from scenarios.attitude.fdir import FdirParams, detect_into, fdir_report, fdir_state
 from scenarios.attitude.guidance import Guidance
-from scenarios.attitude.metrics import N_KEPT, MetricsSetup, accumulate, accumulate_funnel, finalize, new_accumulators
+from scenarios.attitude.metrics import (
+    N_KEPT,
+    MetricsSetup,
+    accumulate,
+    accumulate_funnel,
+    accumulate_navigation,
+    finalize,
+    new_accumulators,
+)
 from scenarios.attitude.navigation import NAV_SIGNALS, Estimate
 
 __all__ = ["AttitudeLoop", "AttitudeResult", "LoopTiming", "compose", "truth_layout"]
@@ -60,7 +68,7 @@ RESET, REFILL, DIVERGED = -1, -2, -3
 BOX_K, BOX_STOPPED, BOX_WARN = 0, 1, 2  # the int64 box: the control step, satellites stopped at it, MuJoCo's
 # warning counts at the start (from BOX_WARN on)
 W_KIND, W_STOPS, W_K_AT_T, W_K_AFTER_T, W_TARGET, W_LOG = range(6)  # the watch's int64 parameters
-W_PRECISION = 11  # watch_f: the funnel's spec (8), the slew's target σ (3), the precision target (deg)
+W_PRECISION, W_DT = 11, 12  # watch_f: the funnel's spec (8), the slew's target σ (3), the precision target (deg), dt
 SHARED_COLUMNS = 5  # the shared log: t, σ_RN (3), ρ; then qpos, qvel of the whole model with keep_state
 
 
@@ -102,6 +110,8 @@ def _constants(sat_f, W):
 
 
 N_NAV = NAV_SIGNALS.size
+NAV_3SIGMA = NAV_SIGNALS.slices["attitude_3sigma_B"][0].start  # columns of nav_sig the watch reads
+NAV_ST_TIME = NAV_SIGNALS.slices["star_tracker_time"][0].start
 MEAS_WIDTH = 4 + 2 + 3 + 4 + 3  # per satellite, besides the wheels: q_st, st_info, ω̃, q_true, ω_true
 
 
@@ -322,7 +332,7 @@ def _watch_t(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_in
     rho, _ = time_signal(watch_i[W_KIND], watch_f[0:8], t)
     target = watch_f[8:11]
     do_log = watch_i[W_LOG] != 0
-    s_bn, s_br, s_bt, s_hr, s_kn = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    s_bn, s_br, s_bt, s_hr, s_kn, phi_kn = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     stopped = 0
     if do_log:
         _log_shared(k, t, qpos, qvel, ref, rho, shared)
@@ -344,6 +354,10 @@ def _watch_t(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_in
                        tau_true[j], cmd[j], flags[j, CLIPPED] != 0, pa[j], ws[j])
             accumulate_funnel(acc[j], k, err_deg, watch_f[W_PRECISION], _ratio_bent(s_hr, rho, funnel[j, 0:3]),
                               funnel[j, 0:3], funnel[j, 6:9], deficit[j])
+            for i in range(3):
+                phi_kn[i] = 4.0 * s_kn[i]  # the knowledge error ≈ the rotation vector from B̂ to B (rad)
+            accumulate_navigation(acc[j], k, watch_f[W_DT], phi_kn, nav_sig[j, NAV_3SIGMA : NAV_3SIGMA + 3],
+                                  not math.isnan(nav_sig[j, NAV_ST_TIME]))
             finite = math.isfinite(cmd[j, 0]) and math.isfinite(cmd[j, 1]) and math.isfinite(cmd[j, 2])
             breach = watch_i[W_STOPS] != 0 and ratio >= 1.0
             if breach or not finite:  # the funnel first: at the barrier the law itself goes non-finite
@@ -671,7 +685,7 @@ class _Buffers:
         target = loop.guidance.target_sigma_RN
         s = loop.setup
         self.watch_f = np.concatenate([spec, np.zeros(3) if target is None else np.asarray(target, dtype=float),
-                                       [s.precision_deg]])
+                                       [s.precision_deg, loop.dt]])
         stops = ctrl.funnel is not None and ctrl.recovery is None  # a bent funnel never stops the run
         self.watch_i = np.array([kind, stops, s.k_at_T, s.k_after_T, target is not None, loop.log], dtype=np.int64)
         self.acc = new_accumulators(n)

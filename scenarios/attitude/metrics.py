@@ -20,7 +20,7 @@ from numba import njit
 
 from scenarios.attitude.targets import judge
 
-__all__ = ["MetricsSetup", "accumulate", "accumulate_funnel", "finalize", "new_accumulators"]
+__all__ = ["MetricsSetup", "accumulate", "accumulate_funnel", "accumulate_navigation", "finalize", "new_accumulators"]
 
 # Columns of the accumulators (N, N_ACC).
 (ERR_AT_T, MAX_ERR_AFTER_T, FINAL_ERR, LAST_ABOVE_1, LAST_ABOVE_0P1, LAST_ABOVE_0P01, MIN_MARGIN, BREACHED, PEAK_TAU,
@@ -34,7 +34,14 @@ __all__ = ["MetricsSetup", "accumulate", "accumulate_funnel", "finalize", "new_a
 # the precision target.
 (RELAXED_STEPS, MAX_RELAX, REINITS, FIRST_WIDEN_K, FIRST_WIDEN_CAUSE, FIRST_WIDEN_AXIS, LAST_RELAXED_K, FINAL_RELAX,
  FIRST_CUT_K, FIRST_CUT_AXIS, LAST_CUT_K, MIN_EFF_MARGIN, LAST_ABOVE_PRECISION) = range(27, 40)
-N_ACC = 40
+# The navigation (accumulate_navigation): control steps with the knowledge error within the filter's 3σ on every
+# axis, steps with a filter's 3σ, the step and the largest attitude variance (3σ)² at the last star-tracker
+# delivery, the variance when the last outage began, the step at which to compare with it, the worst ratio.
+(KNOW_IN_3SIGMA, KNOW_3SIGMA_STEPS, LAST_ST_K, LAST_ST_VAR, PRE_OUTAGE_VAR, OUTAGE_CHECK_K,
+ WORST_OUTAGE_RATIO) = range(40, 47)
+N_ACC = 47
+OUTAGE_GAP_S = 1.0  # s without a star-tracker sample that count as an outage
+OUTAGE_CHECK_S = 10.0  # s after an outage at which the filter's variance is compared with its value before it
 EV_SATURATED, EV_NEAR, EV_REINIT = 1, 2, 4  # the event bits of pptc.FunnelRecovery (pptc._recovery)
 _LEVELS = (1.0, 0.1, 0.01)  # deg, the "time below" levels (columns LAST_ABOVE_*)
 _DEG = math.pi / 180.0
@@ -51,6 +58,7 @@ def new_accumulators(n_sat: int) -> np.ndarray:
     acc[:, RESIDUAL_PANEL] = -math.inf
     acc[:, (FIRST_WIDEN_K, LAST_RELAXED_K, FIRST_CUT_K, LAST_CUT_K, LAST_ABOVE_PRECISION)] = -1.0
     acc[:, MIN_EFF_MARGIN] = math.inf
+    acc[:, (LAST_ST_K, OUTAGE_CHECK_K, WORST_OUTAGE_RATIO)] = -1.0
     return acc
 
 
@@ -140,6 +148,31 @@ def accumulate_funnel(acc, k, err_deg, precision_deg, ratio_eff, rho_a, events, 
         if acc[FIRST_WIDEN_K] < 0:
             acc[FIRST_WIDEN_K], acc[FIRST_WIDEN_AXIS] = k, axis
             acc[FIRST_WIDEN_CAUSE] = 1.0 if (int(events[axis]) & EV_SATURATED) != 0 else 2.0
+
+
+@njit(cache=True, error_model="numpy")
+def accumulate_navigation(acc, k, dt, knowledge_B, sigma3_B, delivered):
+    """Add control step k of one satellite for the navigation: the knowledge error (3,) (rad, B) against the
+    filter's 3σ (3,) (rad; 0 without a filter), and whether a star-tracker sample was delivered at this step. A gap
+    of more than OUTAGE_GAP_S between deliveries is an outage; OUTAGE_CHECK_S after it ends, the largest axis's
+    variance at the last delivery is compared with its value at the last delivery before the outage."""
+    var = 0.0
+    if sigma3_B[0] > 0.0:
+        inside = True
+        for i in range(3):
+            inside = inside and abs(knowledge_B[i]) <= sigma3_B[i]
+            var = max(var, sigma3_B[i] * sigma3_B[i])
+        acc[KNOW_3SIGMA_STEPS] += 1.0
+        if inside:
+            acc[KNOW_IN_3SIGMA] += 1.0
+    if delivered and sigma3_B[0] > 0.0:
+        if acc[LAST_ST_K] >= 0 and (k - acc[LAST_ST_K]) * dt > OUTAGE_GAP_S:
+            acc[PRE_OUTAGE_VAR] = acc[LAST_ST_VAR]
+            acc[OUTAGE_CHECK_K] = k + round(OUTAGE_CHECK_S / dt)
+        acc[LAST_ST_K], acc[LAST_ST_VAR] = k, var
+    if acc[OUTAGE_CHECK_K] >= 0 and k >= acc[OUTAGE_CHECK_K]:
+        acc[WORST_OUTAGE_RATIO] = max(acc[WORST_OUTAGE_RATIO], acc[LAST_ST_VAR] / acc[PRE_OUTAGE_VAR])
+        acc[OUTAGE_CHECK_K] = -1.0
 
 
 class MetricsSetup:
@@ -247,6 +280,9 @@ def finalize(acc: np.ndarray, setup: MetricsSetup, disturbance_end: float = 0.0)
         "saturated_time_s": float(acc[CLIPPED_STEPS] * dt),
         "saturated_time_after_T_s": float(acc[CLIPPED_AFTER_T] * dt),
         "sim_time_s": (n - 1) * dt if n else 0.0,
+        "knowledge_within_3sigma": (float(acc[KNOW_IN_3SIGMA] / acc[KNOW_3SIGMA_STEPS]) if acc[KNOW_3SIGMA_STEPS]
+                                    else None),
+        "outage_variance_ratio": float(acc[WORST_OUTAGE_RATIO]) if acc[WORST_OUTAGE_RATIO] >= 0 else None,
     }
     if m["peak_torque_cmd_Nm"] is not None and math.isnan(m["peak_torque_cmd_Nm"]):
         m["peak_torque_cmd_Nm"] = None
