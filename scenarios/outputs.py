@@ -86,7 +86,8 @@ _ATTITUDE = (
     Array("omega_BN_B", "(K, 3)", "rad/s", "B", "the true body rate ω_BN"),
     Array("omega_RN_B", "(K, 3)", "rad/s", "B", "the reference rate ω_RN, in B: [BR] ω_RN_R"),
     Array("torque_B", "(K, 3)", "N m", "B", "the torque the actuator applied to the hub from t_k on (zero-order "
-          "hold): the command after the torque limit, or the wheels' reaction; the disturbance is not included"),
+          "hold): the command after the torque limit (and a torque drop), or the reaction of what the wheel motors "
+          "gave (a wheel that is off gives none); the disturbance is not included"),
     Array("torque_cmd_B", "(K, 3)", "N m", "B", "the controller's torque command at t_k, before the actuator's "
           "limits (not finite where the law's output was not)"),
     Array("e", "(K, 3)", "rad", "B axes", "x₁ of the true attitude, 4σ_BR: the rotation angle about each body axis "
@@ -126,6 +127,10 @@ _ATTITUDE = (
     Array("funnel_events", "(K, 3)", "bits", "B axes", "the bending funnel's events per axis, a sum of: 1 the "
           "actuator cut the axis's command, 2 the error near the trigger, 4 re-initialised (the error beyond even "
           "the bent bound), 8 return started, 16 nominal again, 32 the cut is the reference's own"),
+    Array("fdir_residual", "(K, W)", "N m", "-", "the wheel-failure detector's low-passed residual torque per wheel "
+          "(J_s(Ω̇ + gᵀω̇) − u: about 0 for a healthy wheel, −u for one that is off; docs/attitude.md, \"Faults\")"),
+    Array("wheel_isolated", "(K, W)", "1", "-", "1 from the control step at which the detector isolated the wheel "
+          "(the allocation is then over the others), else 0"),
     Array("sigma_BN", "(K, 3)", "1", "B/N", "the true attitude (MRP, short set; from q_BN)"),
     Array("z_chain", "(K, 3, 2)", "[1, su/s]", "B axes", "the law's errors per axis: z₁ = (x₁ − ξ)/ρ_eff (x₁ = "
           "e_nav, ξ the bending funnel's shift, 0 when nothing bends, ρ_eff the funnel the axis is kept in; |z₁| < 1 "

@@ -159,7 +159,7 @@ def test_the_table_holds_exactly_the_loop_layouts(controller):
                "mrp-feedback": ()}[controller]
     sym = {5: "P", 7: "W"}  # a layout of 5 panels and 7 wheels names its sizes
     fields = [("t", ()), ("sigma_RN", (3,)), ("rho", (3,)), *truth_layout(5, 7).fields, *signals, ("sigma_BN", (3,))]
-    want = {n: "(" + ", ".join(["K", *(sym.get(d, str(d)) if n.startswith(("panel", "wheel")) else str(d)
+    want = {n: "(" + ", ".join(["K", *(sym.get(d, str(d)) if n.startswith(("panel", "wheel", "fdir")) else str(d)
                                      for d in shape)]) + ("," if not shape else "") + ")" for n, shape in fields}
     have = {a.name: a.shape for a in ARRAYS["attitude"] if a.writes(controller)}
     assert have == want
