@@ -252,3 +252,14 @@ def test_a_wheel_lost_during_the_slew_is_isolated_within_the_bound_and_flown_wit
     t = out.timeseries["t"]
     assert t[np.argmax(isolated > 0)] == pytest.approx(f["detections"][0]["at_s"])
     assert out.metrics["recovered"] and out.status.value == "completed"
+
+
+def test_slew_rw_is_feasible_with_all_wheels_and_with_any_three():
+    from scenarios.attitude.scenarios import SlewRWConfig, check_attitude
+
+    built = check_attitude(SlewRWConfig(), 0)
+    assert built.feasibility[0].feasible
+    for w in range(4):
+        report = built.feasibility_without(0, [w])
+        assert report.feasible, (w, report.message)
+        assert max(r["need"] / r["limit"] for r in report.rows) > 0.8  # sized near the 3-wheel envelope, not far in it

@@ -59,6 +59,7 @@ def test_every_expected_entity_is_present(recorded):
                 "/ctrl/estimates/theta_hat1", "/ctrl/estimates/theta_hat2", "/ctrl/estimates/gamma_hat1",
                 "/ctrl/estimates/r", "/ctrl/gains/sigma", "/ctrl/u/u", "/events"}
     assert expected <= paths, expected - paths
+    assert not any(p.startswith(("/act/wheels", "/act/fdir", "/world/sc/wheels")) for p in paths)  # no wheels
     assert not path.with_name(".recording.rrd.tmp").exists()
 
 
@@ -105,7 +106,7 @@ def test_every_view_of_the_layouts_shows_logged_data(recorded, tmp_path):
     for name, _, contents in views:
         assert any(matches(q, p) for q in contents for p in paths), (name, contents)
     with pytest.raises(ValueError, match="active_tab must be one of"):
-        attitude_blueprint(active_tab="wheels [rad/s]")  # no wheel tab without wheels
+        attitude_blueprint(active_tab="wheels [rad/s], detector [N m]")  # no wheel tab without wheels
 
 
 def test_example2_layout_shows_the_papers_figures_and_ranges_after_the_transient(tmp_path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ import rerun.blueprint as rrb
 from pptc.status import Status
 from sat_model.attitude import dcm_to_quat, mrp_error, mrp_to_quat
 from sat_model.params import SatelliteParams
-from scenarios.recording import Recording
+from scenarios.recording import PALETTE, TIMELINE, Recording
 from scenarios.registry import RunOutput
 
 __all__ = ["TABS", "attitude_blueprint", "record_attitude", "spacecraft_extent"]
@@ -57,7 +58,10 @@ _TAB_VIEWS = (
     ("star tracker [arcsec]", "/nav/star_tracker", None),
     ("omega [deg/s]", "/att/omega", None),
     ("panels [rad]", "/flex", None),
-    ("wheels [rad/s]", "/act/wheels", "wheels"),
+    ("wheels [rad/s], detector [N m]", [("/act/wheels", "wheel speed relative to the hub [rad/s]; red: an isolated "
+                                         "wheel, from its isolation (x) on; diamond: a wheel fault begins"),
+                                        ("/act/fdir", "the detector's residual torque per wheel against ±threshold "
+                                         "[N m]; red: an isolated wheel (its residual held)")], "wheels"),
     ("estimates", "/ctrl/estimates", "chain"),
     ("sigma1, sigma2", "/ctrl/gains", "chain"),
     ("z_i", "/ctrl/z", "chain"),
@@ -68,9 +72,12 @@ TABS = tuple(name for name, _, _ in _TAB_VIEWS)
 
 
 def _tab_view(name: str, origin, legend: rrb.PlotLegend) -> rrb.TimeSeriesView | rrb.Vertical:
-    """One tab: a view of ``origin``, or for (root, title) a view per axis."""
+    """One tab: a view of ``origin``, for (root, title) a view per axis, for a list of (origin, title) one view each."""
     if isinstance(origin, str):
         return rrb.TimeSeriesView(origin=origin, name=name, plot_legend=legend)
+    if isinstance(origin, list):
+        return rrb.Vertical(*[rrb.TimeSeriesView(origin=o, name=title, plot_legend=legend) for o, title in origin],
+                            name=name)
     root, title = origin
     return rrb.Vertical(*[rrb.TimeSeriesView(origin=f"{root}/{a}", name=title.format(a=a), plot_legend=legend)
                           for a in "xyz"], name=name)
@@ -79,8 +86,8 @@ def _tab_view(name: str, origin, legend: rrb.PlotLegend) -> rrb.TimeSeriesView |
 def attitude_blueprint(extent: float = 5.0, wheels: bool = False, chain: bool = True,
                        active_tab: str | None = None) -> rrb.Blueprint:
     """The layout: the 3D view and the events; the funnels as e/ρ per axis and as |e| against ρ on a log
-    scale; the other signals in tabs (``active_tab``: one of :data:`TABS`, the first by default; the wheel tab
-    only with ``wheels``, the chain controllers' tabs only with ``chain``).
+    scale; the other signals in tabs (``active_tab``: one of :data:`TABS`, the first by default; the wheel tab,
+    speeds and the detector's residuals, only with ``wheels``, the chain controllers' tabs only with ``chain``).
 
     ``extent`` is the spacecraft's largest distance from its centre [m]: the camera stands at about 2.0
     times that, so the spacecraft fills its view.
@@ -121,6 +128,12 @@ def spacecraft_extent(params: SatelliteParams) -> float:
     return max([hub, 4.0, *tips])
 
 
+def _wheel_arrow(w, color, label: str | None = None) -> rr.Arrows3D:
+    """A wheel's spin axis, drawn at the wheel."""
+    return rr.Arrows3D(vectors=[np.asarray(w.spin_axis_B) * 0.3], origins=[w.position_B], colors=[color],
+                       labels=None if label is None else [label])
+
+
 def _spacecraft(rec: Recording, params: SatelliteParams, s: dict, t: np.ndarray) -> None:
     """The static geometry, the body and reference attitudes, the panels at their true hinge angles."""
     rec.static("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP)
@@ -129,9 +142,17 @@ def _spacecraft(rec: Recording, params: SatelliteParams, s: dict, t: np.ndarray)
                                            colors=[(190, 190, 200)], fill_mode="solid"))
     rec.static("/world/sc/boresight", rr.Arrows3D(vectors=[[4.0, 0, 0]], origins=[[0, 0, 0]],
                                                   colors=[(255, 60, 0)], radii=0.04, labels=["boresight +x_B"]))
-    for w in params.wheels:
-        rec.static(f"/world/sc/wheels/{w.name}", rr.Arrows3D(vectors=[np.asarray(w.spin_axis_B) * 0.3],
-                                                            origins=[w.position_B], colors=[(80, 80, 255)]))
+    isolated = _isolations(s)
+    for j, w in enumerate(params.wheels):
+        if j not in isolated:
+            rec.static(f"/world/sc/wheels/{w.name}", _wheel_arrow(w, (80, 80, 255)))
+            continue
+        # an isolated wheel turns red at its isolation (logged on the timeline: static data would hide the change)
+        k = isolated[j]
+        for when, a in ((t[0], _wheel_arrow(w, (80, 80, 255))),
+                        (t[k], _wheel_arrow(w, _FAILED, f"{w.name} isolated at {t[k]:g} s"))):
+            rec.rec.set_time(TIMELINE, duration=float(when))
+            rec.rec.log(f"/world/sc/wheels/{w.name}", a)
     # the reference: one colour (gold) apart from the RGB body axes and longer than them; no labels, which
     # Rerun draws at the arrows' middles, on top of the boresight's once the axes align (the view's name says)
     rec.static("/world/ref", rr.Arrows3D(vectors=np.eye(3) * 2.8, origins=np.zeros((3, 3)), colors=[(230, 180, 0)] * 3,
@@ -187,11 +208,7 @@ def _signals(rec: Recording, out: RunOutput, params: SatelliteParams, s: dict, t
                colors=[(255, 160, 160), (160, 255, 160), (160, 160, 255)], width=1.0)
     rec.series("/flex/panel_angle", t, s["panel_angle"], names=[p.name for p in params.panels])
     if params.wheels:
-        rec.series("/act/wheels/speed", t, s["wheel_speed"], names=[w.name for w in params.wheels])
-        w_lim = np.array([w.speed_limit for w in params.wheels])
-        hit = np.flatnonzero(np.any(np.abs(s["wheel_speed"]) >= 0.999 * w_lim, axis=1))
-        if hit.size:
-            rec.event(t[hit[0]], "wheel speed saturation", "warn")
+        _wheels(rec, out.metrics.get("fdir"), params, s, t)
     if pptc_run:  # the chain controllers' signals (each logs its own)
         rec.series("/ctrl/z/z1", t, s["z_chain"][:, :, 0], names=["z1_x", "z1_y", "z1_z"])
         rec.series("/ctrl/z/z2", t, s["z_chain"][:, :, 1], names=["z2_x", "z2_y", "z2_z"])
@@ -211,6 +228,67 @@ def _signals(rec: Recording, out: RunOutput, params: SatelliteParams, s: dict, t
 
 
 _BENT = (230, 60, 60)  # the bent funnel's colour
+_FAILED = (255, 0, 0)  # an isolated wheel, from its isolation on
+_FAULT = (255, 190, 0)  # where a wheel fault begins
+_WHEEL_COLORS = [c for c in PALETTE if c != (214, 39, 40)]  # no red among the wheels: red marks the failed one
+
+
+def _isolations(s: dict) -> dict[int, int]:
+    """The first sample at which each wheel the detector isolated is isolated (wheel index → sample index)."""
+    iso = s.get("wheel_isolated")
+    if iso is None or iso.size == 0:
+        return {}
+    return {int(w): int(np.argmax(iso[:, w] > 0)) for w in np.flatnonzero(np.any(iso > 0, axis=0))}
+
+
+def _mark(rec: Recording, entity: str, t: float, y: float, name: str, color, marker: str) -> None:
+    """One named marker on a time-series plot."""
+    rec.static(entity, rr.SeriesPoints(names=name, colors=[color], markers=marker, marker_sizes=6.0))
+    rec.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=[float(t)])],
+                         columns=rr.Scalars.columns(scalars=[float(y)]))
+
+
+def _wheels(rec: Recording, fdir: dict | None, params: SatelliteParams, s: dict, t: np.ndarray) -> None:
+    """The wheel tab: each wheel's speed and the detector's residual against ±threshold × its motor limit; an isolated
+    wheel red from its isolation on (a cross at it), a diamond where each wheel fault of the run begins."""
+    names = [w.name for w in params.wheels]
+    colors = [_WHEEL_COLORS[i % len(_WHEEL_COLORS)] for i in range(len(names))]
+    rec.series("/act/wheels/speed", t, s["wheel_speed"], names=names, colors=colors)
+    w_lim = np.array([w.speed_limit for w in params.wheels])
+    hit = np.flatnonzero(np.any(np.abs(s["wheel_speed"]) >= 0.999 * w_lim, axis=1))
+    if hit.size:
+        rec.event(t[hit[0]], "wheel speed saturation", "warn")
+    plots = {"/act/wheels": s["wheel_speed"]}
+    if fdir is not None and s.get("fdir_residual") is not None:
+        off = "" if fdir.get("enabled", True) else " (detector off)"
+        rec.series("/act/fdir/residual", t, s["fdir_residual"], names=[f"{n}{off}" for n in names], colors=colors)
+        thr = fdir["threshold_fraction"] * np.array([w.torque_limit for w in params.wheels])
+        same = bool(np.all(thr == thr[0]))  # one pair of lines when every motor has the same limit
+        thr, who = (thr[:1], [""]) if same else (thr, [f" {n}" for n in names])
+        rec.series("/act/fdir/threshold", t, np.tile(np.column_stack([thr, -thr]).ravel(), (t.size, 1)),
+                   names=[f"{sign}threshold{n}" for n in who for sign in "+-"],
+                   colors=[(150, 150, 150)] * 2 * thr.size, width=1.0)
+        plots["/act/fdir"] = s["fdir_residual"]
+    _failed_wheels(rec, params, s, t, plots)
+
+
+def _failed_wheels(rec: Recording, params: SatelliteParams, s: dict, t: np.ndarray, plots: dict) -> None:
+    """On each plot (its root → its (N, W) values): an isolated wheel's line in red from its isolation on, a cross at
+    the isolation, a diamond where each wheel fault of the run begins."""
+    names = [w.name for w in params.wheels]
+    for w, k in _isolations(s).items():
+        for root, y in plots.items():
+            rec.series(f"{root}/isolated/{names[w]}", t[k:], y[k:, w], names=f"{names[w]} isolated ({t[k]:g} s on)",
+                       colors=[_FAILED], width=3.5)
+            _mark(rec, f"{root}/isolation/{names[w]}", t[k], y[k, w], f"{names[w]} isolated at {t[k]:g} s", _FAILED,
+                  "cross")
+    for i, f in enumerate(params.faults):
+        if getattr(f, "wheel", None) is None or f.start > t[-1]:
+            continue
+        k = min(int(np.searchsorted(t, f.start)), t.size - 1)
+        for root, y in plots.items():
+            _mark(rec, f"{root}/fault/{i}_{names[f.wheel]}", t[k], y[k, f.wheel],
+                  f"{names[f.wheel]}: {f.kind} from {f.start:g} s", _FAULT, "diamond")
 
 
 def _bent(s: dict) -> np.ndarray:
@@ -299,8 +377,8 @@ def _bending_events(rec: Recording, s: dict, t: np.ndarray) -> None:
 
 
 def _events(rec: Recording, out: RunOutput, s: dict, t: np.ndarray) -> None:
-    """T reached, a low funnel margin, the actuator at its limit, the funnel bending and returning, the end of the run
-    and its status."""
+    """T reached, a low funnel margin, the actuator at its limit, the funnel bending and returning, the faults and the
+    detector, the end of the run and its status."""
     cfg = out.extra["config"]
     T = cfg.controller.T
     if t[-1] >= T:
@@ -312,9 +390,75 @@ def _events(rec: Recording, out: RunOutput, s: dict, t: np.ndarray) -> None:
         rec.event(t[low[0]], f"funnel margin below 5 % ({np.min(margin[low[0]]):.3f})", "warn")
     _saturation_events(rec, s, t)
     _bending_events(rec, s, t)
+    _fault_events(rec, out, out.extra["params"], t)
     level = {Status.COMPLETED: "info", Status.TARGET_MISSED: "warn"}.get(out.status, "error")
     if out.status == Status.FUNNEL_BREACHED:
         rec.event(t[-1], f"funnel breached: {out.message}", "error")
     if out.status == Status.NON_FINITE:
         rec.event(t[-1], f"non-finite state: {out.message}", "error")
     rec.event(t[-1], f"run finished: status {out.status} ({out.message})", level)
+
+
+_DEG_H = 180.0 / np.pi * 3600.0  # rad/s → deg/h
+
+
+def _fault_text(f, params: SatelliteParams) -> str:
+    """What a scheduled fault does, in words."""
+    if f.kind in ("wheel_off", "wheel_stuck"):
+        wheel = params.wheels[f.wheel].name
+        if f.kind == "wheel_off":
+            return f"wheel {wheel} off (its motor gives no torque)"
+        return f"wheel {wheel} stuck (its bearing seized, time constant {f.time_constant:g} s)"
+    if f.kind == "torque_drop":
+        return f"torque drop: every actuator limit at {f.factor:g} × its value"
+    if f.kind == "gyro_bias_step":
+        return "gyro bias step of [" + ", ".join(f"{b * _DEG_H:.3g}" for b in f.bias_B) + "] deg/h (B axes)"
+    if f.kind == "star_tracker_outage":
+        return "star-tracker outage (no samples)"
+    return f.kind
+
+
+def _fault_events(rec: Recording, out: RunOutput, params: SatelliteParams, t: np.ndarray) -> None:
+    """Every scheduled fault (and star-tracker outage window) at its start and its end, the detector's isolations
+    (the delay from the fault's start, or a false alarm), the reallocation and the feasibility after it, and the wheel
+    faults it missed, at the run's end."""
+    t_end = float(t[-1])
+    windows = [(f"fault: {_fault_text(f, params)}", f.start, f.end) for f in params.faults]
+    windows += [("fault: star-tracker outage (no samples; a sensors.star_tracker.outages window)", a, b)
+                for a, b in params.sensors.star_tracker.outages]
+    for what, a, b in sorted(windows, key=lambda w: w[1]):
+        if a > t_end:
+            rec.event(t_end, f"{what}, scheduled from {a:g} s: after the run's end, never applied")
+            continue
+        span = f"for {b - a:g} s (until {b:g} s)" if math.isfinite(b) else "to the end of the run"
+        rec.event(a, f"{what} from {a:g} s, {span}", "warn")
+        if b <= t_end:
+            rec.event(b, f"{what}: over after {b - a:g} s (from {a:g} s)")
+    fdir = out.metrics.get("fdir")
+    if fdir:
+        _detector_events(rec, fdir, params, t_end)
+
+
+def _detector_events(rec: Recording, fdir: dict, params: SatelliteParams, t_end: float) -> None:
+    """The isolations, each followed by the allocation over the wheels left; the feasibility after the last; the
+    missed wheel faults at ``t_end``."""
+    names = [w.name for w in params.wheels]
+    out_of_use = []
+    detections = sorted(fdir["detections"], key=lambda d: d["at_s"])
+    for d in detections:
+        at = d["at_s"]
+        if d["false_alarm"]:
+            rec.event(at, f"detector: wheel {d['name']} isolated at {at:g} s: a false alarm (no fault of this wheel)",
+                      "warn")
+        else:
+            rec.event(at, f"detector: wheel {d['name']} isolated at {at:g} s, {d['delay_s']:.3g} s after its fault "
+                          f"({d['fault']}) began", "warn")
+        out_of_use.append(d["name"])
+        rec.event(at, f"reallocation: allocation over wheels {', '.join(n for n in names if n not in out_of_use)} "
+                      f"({', '.join(out_of_use)} isolated)")
+    if detections and fdir.get("feasibility_after"):
+        rec.event(detections[-1]["at_s"], f"feasibility with the wheels left: {fdir['feasibility_after']}",
+                  "info" if fdir.get("feasible_after") else "warn")
+    for m in fdir["missed"]:
+        rec.event(t_end, f"detector: missed the fault of wheel {m['name']} ({m['fault']} from {m['start_s']:g} s): "
+                         "never isolated", "error")
