@@ -734,7 +734,8 @@ RUN_EXIT = ("Exit code 0 = completed: reached the end time, funnel kept, every t
 
 # The stress families (the help text says them without importing the campaign code; a test checks them against
 # scenarios.campaign.comparison.families()).
-STRESS_FAMILIES = ("inertia", "initial", "nominal", "pulses", "sensors-2x", "torque-limit")
+STRESS_FAMILIES = ("gyro-bias-step", "inertia", "initial", "nominal", "pulses", "sensors-2x", "star-tracker-outage",
+                   "torque-drop", "torque-limit", "wheel-failure")
 
 
 def _compare_description() -> str:

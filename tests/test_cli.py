@@ -348,6 +348,34 @@ def test_sigint_leaves_a_readable_folder(tmp_path):
     assert not list(tmp_path.glob(".run.pptc-*"))  # no staging copy left
 
 
+def test_ctrl_c_stops_a_campaign_with_workers_at_once(tmp_path):
+    """Ctrl-C reaches the whole process group, as at a terminal: the parent stops the workers instead of waiting
+    for their batches in flight (a worker that took the signal itself could also hang in the pool's queues)."""
+    import signal
+    import time
+
+    out = tmp_path / "mc"
+    args = ["montecarlo", "slew", "--samples", "400", "--workers", "2", "--batch", "10", "--out", str(out),
+            "--set", "scenario.t_final=400.0", "--set", "scenario.control.period=0.01"]  # batches of seconds
+    proc = subprocess.Popen([*PPTC, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    rows = out / "samples.jsonl"
+    deadline = time.time() + 240
+    while time.time() < deadline and not (rows.exists() and rows.read_text().count("\n") >= 10):
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)
+    t0 = time.time()
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert time.time() - t0 < 3.0  # not the batches in flight
+    assert "Traceback" not in err
+    time.sleep(0.5)
+    with pytest.raises(ProcessLookupError):  # nothing of the group is left
+        os.killpg(proc.pid, 0)
+    done = rows.read_text().count("\n")
+    assert 10 <= done < 400 and json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+
+
 def test_sigint_before_the_first_sample_is_still_a_clean_interrupt(tmp_path, monkeypatch):
     """Ctrl-C before the loop has logged anything (e.g. while numba compiles): status interrupted, no crash."""
     from scenarios.attitude import loop

@@ -37,7 +37,16 @@ from scenarios.config import ConfigError, apply_overrides
 from scenarios.runner import RunContext
 
 TINY = ["scenario.t_final=31.0", "scenario.control.period=0.05", "dispersion.pulses.settle=0.0"]  # 1 s after T
-FAMILY_FILES = {f: {n: family_file(f, n) for n in ("slew", "slew3d", "track")} for f in STRESS_FAMILIES}
+def _family_files(family: str) -> dict[str, Path]:
+    """The family's files by scenario (a family may apply to some scenarios only: wheel-failure to slew-rw)."""
+    out = {}
+    for n in ("slew", "slew3d", "slew-rw", "track"):
+        with contextlib.suppress(ConfigError):
+            out[n] = family_file(family, n)
+    return out
+
+
+FAMILY_FILES = {f: _family_files(f) for f in STRESS_FAMILIES}
 
 
 def compare_args(out, *extra, samples=3, family="pulses"):
@@ -61,7 +70,8 @@ def test_every_family_is_a_documented_campaign_for_slew_and_track(family):
 
 
 def test_the_families_change_what_they_say():
-    slew = {f: resolve_campaign("slew", str(FAMILY_FILES[f]["slew"]), [], 2, None) for f in STRESS_FAMILIES}
+    slew = {f: resolve_campaign("slew", str(FAMILY_FILES[f]["slew"]), [], 2, None) for f in STRESS_FAMILIES
+            if "slew" in FAMILY_FILES[f]}
     base = resolve_campaign("slew", None, [], 2, None)
     assert slew["nominal"] == base
     ini = slew["initial"].dispersion.initial
@@ -235,7 +245,8 @@ def test_a_comparison_extends_and_refuses_another_in_its_folder(compared, tmp_pa
 @pytest.mark.parametrize(("args", "words"), [
     (["--stress", "nominal"], "--stress needs --samples N"),
     (["--workers", "2"], "--workers needs --samples N"),
-    (["--samples", "3", "--stress", "bogus"], "--stress 'bogus' is not a stress family; available: inertia, initial"),
+    (["--samples", "3", "--stress", "bogus"],
+     "--stress 'bogus' is not a stress family; available: gyro-bias-step, inertia, initial"),
     (["--samples", "3", "--stress", "../slew"], "--stress '../slew' is not a stress family"),
     (["--samples", "3", "--stress", "torque-limit-slew"], "--stress 'torque-limit-slew' is not a stress family"),
     (["--samples", "0"], "--samples 0: must be an integer >= 1"),

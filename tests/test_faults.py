@@ -141,7 +141,7 @@ def test_faults_in_the_compiled_loop_match_the_batch(tmp_path):
     from scenarios.registry import RunContext
 
     src = load_satellite_params("scenarios/configs/rw_spacecraft.toml")
-    text = (tmp_path / "sc.toml")
+    text = tmp_path / "sc.toml"
     base = open("scenarios/configs/rw_spacecraft.toml").read()
     text.write_text(base + f'\n[[faults]]\nkind = "wheel_off"\nwheel = 2\nstart = {MID_PERIOD}\n'
                     f'\n[[faults]]\nkind = "torque_drop"\nfactor = 0.4\nstart = 0.0355\nend = 0.0615\n')
@@ -151,7 +151,7 @@ def test_faults_in_the_compiled_loop_match_the_batch(tmp_path):
     p = dataclasses.replace(src, faults=(WheelOff(2, MID_PERIOD), TorqueDrop(0.4, 0.0355, 0.0615)))
     batch = SatelliteBatch([p], options=RK4)
     batch.reset()
-    for k in range(10):
+    for _ in range(10):
         batch.set_torque((5.0, -8.0, 20.0))
         batch.step(10)
     assert np.allclose(out.timeseries["omega_BN_B"][-1], batch.omega_BN_B[0], rtol=1e-12, atol=1e-15)

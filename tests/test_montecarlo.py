@@ -311,7 +311,7 @@ def test_normal_spread_too_wide_and_unphysical_hubs_are_errors(tmp_path, capsys)
                          samples=50)) == 2
     assert "non-physical hub" in capsys.readouterr().err
     assert main(["montecarlo", "open-loop", "--out", str(tmp_path / "z")]) == 2
-    assert "available: slew, slew3d, track" in capsys.readouterr().err
+    assert "available: slew, slew3d, slew-rw, track" in capsys.readouterr().err
     nothing = tiny(extra=["dispersion.disturbance.amplitude_pct=10.0"])  # the spacecraft has no disturbance
     with pytest.raises(CampaignError, match=r"amplitude_pct = 10.0 has nothing to scale"):
         run_campaign("slew", nothing, tmp_path / "w")
@@ -363,6 +363,7 @@ def _fingerprint(c, indices) -> str:
         s = draw_sample(c, i)
         p = dataclasses.asdict(s.params)
         assert p["disturbance"].pop("pulses") == ()
+        assert p.pop("faults") == ()  # (the faults came later, off unless drawn)
         out.append([s.drawn, p, s.inertia_scale, s.initial_sigma_BN, s.initial_omega_BN_B])
     return hashlib.sha256(json.dumps(out).encode()).hexdigest()
 

@@ -14,6 +14,9 @@ campaign. ``DIR/comparison.json`` holds what the table shows, per controller, co
 * the recovery: the samples ``recovered`` (back within the precision by the end, with the funnel law's own funnel
   nominal again) with its 95 % lower bound, the recovery time at p99 (an unrecovered sample counts as infinite),
   the samples whose funnel had to bend, and those the feasibility check found infeasible before they ran.
+* the faults (``faults``, :func:`~scenarios.campaign.statistics.fault_summary`): the wheel-failure detector's
+  detections, misses, false alarms and delays, the filter's consistency (``knowledge_within_3sigma``) and its
+  variance after a star-tracker outage.
 
 A sample whose run stopped before its end (a funnel law stops at its breach: the barrier has no value outside
 the funnel, so the law has no output to go on with; or the state went non-finite) counts as an infinite error
@@ -38,6 +41,8 @@ from scenarios.campaign.config import CAMPAIGN_TYPES, CampaignError, MonteCarloC
 from scenarios.campaign.folder import check_campaign, check_folder, read_rows, run_campaign
 from scenarios.campaign.statistics import (
     by_status,
+    fault_lines,
+    fault_summary,
     finished,
     lower_bound,
     percentile,
@@ -252,6 +257,7 @@ def _controller_stats(rows: list[dict]) -> dict[str, Any]:
         "recovery_time_p50_s": percentile(recovery, 50), "recovery_time_p99_s": percentile(recovery, 99),
         "funnel_bent": sum(1 for r in rows if (r["metrics"].get("funnel_relaxed_time_s") or 0.0) > 0.0),
         "infeasible": sum(1 for r in rows if r["metrics"].get("feasible") is False),
+        "faults": fault_summary(rows),
     }
 
 
@@ -421,7 +427,8 @@ def comparison_table(comparison: dict) -> str:
         cmd, applied = s.get("peak_commanded_torque_max_Nm") or 0.0, s.get("peak_torque_max_Nm") or 0.0
         bent = f"; the funnel bent in {s['funnel_bent']}" if s.get("funnel_bent") else ""
         infeasible = f"; infeasible before the run: {s['infeasible']}" if s.get("infeasible") else ""
-        notes.append(f"{kind}: {statuses}" + (f"; {done}" if done else "") + bent + infeasible +
+        faults = "".join(f"; {line}" for line in fault_lines(s.get("faults", {})))
+        notes.append(f"{kind}: {statuses}" + (f"; {done}" if done else "") + bent + infeasible + faults +
                      (f"; largest commanded torque {cmd:.3g} N m" if cmd > 1.5 * applied else ""))
     notes += [f"{k}: refused: {m}" for k, m in comparison.get("refused", {}).items()]
     return "\n".join([wrap(head), render(columns, rows, LEGEND, notes), *verdict_lines(comparison),

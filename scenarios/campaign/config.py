@@ -20,6 +20,7 @@ __all__ = [
     "CampaignError",
     "DispersionConfig",
     "DisturbanceDispersion",
+    "FaultDispersion",
     "InertiaDispersion",
     "InitialStateDispersion",
     "MonteCarloConfig",
@@ -128,11 +129,15 @@ class DisturbanceDispersion:
         _check_spread("amplitude_pct", self.amplitude_pct, self.distribution, 100.0)
 
 
-def _check_range(name: str, value: tuple[float, float], lowest: float, strict: bool) -> None:
+def _check_range(name: str, value: tuple[float, float], lowest: float, strict: bool,
+                 highest: float | None = None) -> None:
     lo, hi = value
-    if not (math.isfinite(lo) and math.isfinite(hi)) or not (lo > lowest if strict else lo >= lowest) or lo > hi:
+    above = highest is not None and hi > highest
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not (lo > lowest if strict else lo >= lowest) or lo > hi \
+            or above:
+        most = "" if highest is None else f" <= {highest:g}"
         raise ValueError(f"{name} = {list(value)!r} must be [min, max] with {lowest:g} {'<' if strict else '<='} min "
-                         "<= max, finite")
+                         f"<= max{most}, finite")
 
 
 @dataclass(frozen=True)
@@ -163,6 +168,36 @@ class PulseDispersion:
         return T if self.window == "after_T" else 0.0
 
 
+_FAULT_KINDS = ("none", "wheel_off", "torque_drop", "star_tracker_outage", "gyro_bias_step")
+
+
+@dataclass(frozen=True)
+class FaultDispersion:
+    """One fault per sample (sat_model.faults), on top of the spacecraft file's own; its own random stream.
+
+    A wheel off (one wheel, uniform over the spacecraft's) and a gyro bias step last to the end of the run; a torque
+    drop and a star-tracker outage last a drawn duration (a fault still on at t_final lasts to the end)."""
+
+    kind: Literal["none", "wheel_off", "torque_drop", "star_tracker_outage", "gyro_bias_step"] = "none"  # none: off
+    start: tuple[float, float] = (0.0, 25.0)  # s, [min, max]: the fault's start, uniform in it
+    duration: tuple[float, float] = (5.0, 20.0)  # s, [min, max], uniform (torque_drop, star_tracker_outage)
+    factor: tuple[float, float] = (0.4, 0.7)  # [min, max] in (0, 1], uniform: share of every torque limit left
+    bias_deg_h: tuple[float, float] = (5.0, 20.0)  # deg/h, [min, max]: |bias step|, uniform; axis uniform on sphere
+
+    def __post_init__(self):
+        if self.kind not in _FAULT_KINDS:
+            raise ValueError(f"kind = {self.kind!r} is not allowed; allowed: {', '.join(map(repr, _FAULT_KINDS))}")
+        _check_range("start", self.start, 0.0, False)
+        _check_range("duration", self.duration, 0.0, True)
+        _check_range("factor", self.factor, 0.0, True, 1.0)
+        _check_range("bias_deg_h", self.bias_deg_h, 0.0, False)
+
+    @property
+    def lasts(self) -> bool:
+        """Whether the fault has a drawn duration (torque_drop, star_tracker_outage); the others last to the end."""
+        return self.kind in ("torque_drop", "star_tracker_outage")
+
+
 @dataclass(frozen=True)
 class DispersionConfig:
     """What is dispersed in the true spacecraft, group by group (each group has its own random stream)."""
@@ -173,6 +208,7 @@ class DispersionConfig:
     sensors: SensorDispersion = field(default_factory=SensorDispersion)  # gyro bias; per-sample noise seed
     disturbance: DisturbanceDispersion = field(default_factory=DisturbanceDispersion)  # amplitude and phase
     pulses: PulseDispersion = field(default_factory=PulseDispersion)  # torque pulses: count, size, start window
+    faults: FaultDispersion = field(default_factory=FaultDispersion)  # one fault per sample: kind, start, size
 
 
 # name -> what it asks of one sample: the run's targets (scenarios.attitude.targets, the one definition; every
@@ -219,6 +255,10 @@ class MonteCarloConfig:
                 f"dispersion.pulses.duration = {list(pd.duration)!r} s does not fit in the start window "
                 f"(window = {pd.window!r}): a pulse must start at or after {earliest:g} s and end by "
                 f"scenario.t_final − dispersion.pulses.settle = {t_final:g} − {pd.settle:g} s")
+        fd = self.dispersion.faults
+        if fd.kind != "none" and not fd.start[1] < t_final:
+            raise ValueError(f"dispersion.faults.start = {list(fd.start)!r} s: a {fd.kind} must start before "
+                             f"scenario.t_final = {t_final:g} s")
         if c.kind in ("pptc", "ppc-exp") and not ini.attitude_bound_deg < c.rho_0_deg:
             raise ValueError(
                 f"dispersion.initial.attitude_deg = {ini.attitude_deg!r} ({ini.distribution}) can draw initial"

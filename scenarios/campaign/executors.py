@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
+import signal
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -29,9 +30,12 @@ def sequential(campaign: MonteCarloConfig, jobs: list[Job], workers: int, schedu
         yield run_sample_batch(campaign, job, progress=progress.step) if shown else run_sample_batch(campaign, job)
 
 
-def _count_reports(reports) -> None:
-    """A worker process's initializer: keep the shared counter."""
+def _worker_init(reports=None) -> None:
+    """A worker process's initializer: Ctrl-C and SIGTERM are the parent's (it stops the workers; a worker that
+    took them itself could stop inside the pool's queues and hang the parent), and keep the shared counter."""
     global _REPORTS
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _REPORTS = reports
 
 
@@ -49,17 +53,22 @@ def _processes(campaign: MonteCarloConfig, jobs: list[Job], workers: int, schedu
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     if progress is None or not progress.enabled:
-        pool, run = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx), run_sample_batch
+        pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+        run = run_sample_batch
     else:
         progress.ticks = ctx.RawValue("q", 0)
         pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                                      initializer=_count_reports, initargs=(progress.ticks,))
+                                                      initializer=_worker_init, initargs=(progress.ticks,))
         run = _counted_batch
+    futures = []
     try:
         futures = [pool.submit(run, campaign, job) for job in jobs]
         for fut in concurrent.futures.as_completed(futures):
             yield fut.result()
     finally:
+        if not all(f.done() for f in futures):  # stopped early (Ctrl-C, an error): drop the batches in flight
+            for proc in list(getattr(pool, "_processes", {}).values()):  # (no public way before Python 3.14)
+                proc.terminate()
         pool.shutdown(wait=True, cancel_futures=True)
 
 

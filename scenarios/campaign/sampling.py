@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sat_model.faults import GyroBiasStep, StarTrackerOutage, TorqueDrop, WheelOff
 from sat_model.params import Disturbance, Hub, Panel, SatelliteParams, TorquePulse
 from scenarios.attitude.scenarios import SlewConfig, spacecraft_params
 from scenarios.campaign.config import TRUNCATION_SIGMA, CampaignError, MonteCarloConfig
@@ -17,9 +18,11 @@ from scenarios.campaign.config import TRUNCATION_SIGMA, CampaignError, MonteCarl
 __all__ = ["Sample", "draw_sample", "nominal_spacecraft"]
 
 # Stream numbers of the per-sample SeedSequence(S, spawn_key=(index, stream)): one per dispersion group (pulse k
-# of the pulses group: spawn_key=(index, _STREAM_PULSES, k)).
+# of the pulses group: spawn_key=(index, _STREAM_PULSES, k)). A new group takes a new number, so that no existing
+# draw changes.
 _STREAM_INERTIA, _STREAM_PANELS, _STREAM_INITIAL, _STREAM_SENSORS, _STREAM_DISTURBANCE, _STREAM_NOISE_SEED = range(6)
 _STREAM_PULSES = 6
+_STREAM_FAULTS = 7
 
 
 @dataclass(frozen=True)
@@ -147,6 +150,14 @@ def _draw_disturbance(campaign: MonteCarloConfig, index: int, nominal: Satellite
                                phase=tuple(phase.tolist()))
 
 
+def _on_sphere(rng: np.random.Generator) -> np.ndarray:
+    """A unit vector uniform on the sphere (a normalised standard normal triple)."""
+    v = rng.standard_normal(3)
+    while not np.linalg.norm(v) > 1e-9:  # (measure zero)
+        v = rng.standard_normal(3)
+    return v / np.linalg.norm(v)
+
+
 def _draw_pulses(campaign: MonteCarloConfig, index: int, drawn: dict) -> tuple[TorquePulse, ...]:
     """``count`` torque pulses, pulse k from its own stream (S, (index, pulses, k)): |τ|, duration, start (uniform
     in the window: [T or 0, t_final − settle − duration]) and the direction (on the sphere, or ± a body axis)."""
@@ -159,10 +170,7 @@ def _draw_pulses(campaign: MonteCarloConfig, index: int, drawn: dict) -> tuple[T
         duration = float(rng.uniform(*pd.duration))
         start = float(rng.uniform(earliest, cfg.t_final - pd.settle - duration))
         if pd.direction == "sphere":
-            v = rng.standard_normal(3)
-            while not np.linalg.norm(v) > 1e-9:  # (measure zero)
-                v = rng.standard_normal(3)
-            direction = v / np.linalg.norm(v)
+            direction = _on_sphere(rng)
         else:
             a = int(rng.integers(6))
             direction = np.zeros(3)
@@ -173,6 +181,50 @@ def _draw_pulses(campaign: MonteCarloConfig, index: int, drawn: dict) -> tuple[T
         for a, x in zip("xyz", torque, strict=True):
             drawn[f"pulse{k}_torque_{a}_Nm"] = float(x)
     return tuple(pulses)
+
+
+def _draw_fault(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams, drawn: dict) -> tuple:
+    """The sample's fault (none, or one of ``dispersion.faults.kind``) from its own stream (S, (index, faults)): the
+    start uniform in ``start``, then the kind's own draws (a wheel uniform over the spacecraft's; a duration; a
+    factor; a bias size and an axis uniform on the sphere)."""
+    fd = campaign.dispersion.faults
+    if fd.kind == "none":
+        return ()
+    rng = _rng(campaign.seed, index, _STREAM_FAULTS)
+    start = float(rng.uniform(*fd.start))
+    drawn["fault_start_s"] = start
+    if fd.kind == "wheel_off":
+        if not nominal.wheels:
+            raise CampaignError(f"dispersion.faults.kind = 'wheel_off' needs reaction wheels: the spacecraft "
+                                f"(scenario.spacecraft.file = {campaign.scenario.spacecraft.file!r}) has none")
+        wheel = int(rng.integers(len(nominal.wheels)))
+        drawn["fault_wheel"] = wheel
+        return (WheelOff(wheel, start),)
+    if fd.lasts:
+        duration = float(rng.uniform(*fd.duration))
+        drawn["fault_duration_s"] = duration
+        if fd.kind == "star_tracker_outage":
+            return (StarTrackerOutage(start, start + duration),)
+        factor = float(rng.uniform(*fd.factor))
+        drawn["fault_factor"] = factor
+        return (TorqueDrop(factor, start, start + duration),)
+    size = float(rng.uniform(*fd.bias_deg_h))
+    bias = _on_sphere(rng) * math.radians(size) / 3600.0  # deg/h -> rad/s
+    drawn["fault_bias_deg_h"] = size
+    for a, b in zip("xyz", bias, strict=True):
+        drawn[f"fault_bias_{a}_rad_s"] = float(b)
+    return (GyroBiasStep(tuple(bias.tolist()), start),)
+
+
+def _with_faults(true: SatelliteParams, faults: tuple, index: int) -> SatelliteParams:
+    """The true spacecraft with the drawn fault after the file's own (CampaignError when they clash)."""
+    if not faults:
+        return true
+    try:
+        return dataclasses.replace(true, faults=true.faults + faults)
+    except ValueError as exc:
+        raise CampaignError(f"dispersion.faults: sample {index} draws a fault the spacecraft's own faults refuse: "
+                            f"{exc}") from None
 
 
 def _draw_initial(campaign: MonteCarloConfig, index: int, drawn: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -199,7 +251,8 @@ def draw_sample(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams
     Raises
     ------
     CampaignError
-        The draw gives a non-physical hub (not positive definite, triangle inequality broken).
+        The draw gives a non-physical hub (not positive definite, triangle inequality broken), or a fault the
+        spacecraft cannot have (a wheel off without wheels, a wheel fault clashing with the file's own).
     """
     if nominal is None:
         nominal = nominal_spacecraft(campaign.scenario)
@@ -214,5 +267,6 @@ def draw_sample(campaign: MonteCarloConfig, index: int, nominal: SatelliteParams
     for a, jt, jn in zip("xyz", J_true, J_nom, strict=True):
         drawn[f"inertia_error_{a}"] = float(jt / jn - 1.0)  # truth relative to the controller's model
     sigma0, omega0 = _draw_initial(campaign, index, drawn)
+    true = _with_faults(true, _draw_fault(campaign, index, nominal, drawn), index)  # (after the others: their order)
     return Sample(index=index, params=true, inertia_scale=tuple((J_nom / J_true).tolist()), drawn=drawn,
                   initial_sigma_BN=tuple(sigma0.tolist()), initial_omega_BN_B=tuple(omega0.tolist()))

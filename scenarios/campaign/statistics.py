@@ -11,8 +11,9 @@ import numpy as np
 from scenarios.campaign.config import PASS_CRITERIA, MonteCarloConfig
 from scenarios.tables import Column, render, wrap
 
-__all__ = ["CONFIDENCE", "finished", "lower_bound", "percentile", "requirement", "sample_table", "sample_value",
-           "samples_needed", "severity", "status_note", "status_table", "summarize", "summary_table"]
+__all__ = ["CONFIDENCE", "fault_lines", "fault_summary", "finished", "lower_bound", "percentile", "requirement",
+           "sample_table", "sample_value", "samples_needed", "severity", "status_note", "status_table", "summarize",
+           "summary_table"]
 
 PERCENTILES = (1, 5, 50, 95, 99)
 CONFIDENCE = 0.95  # of the one-sided lower bound on which a campaign's requirement is judged
@@ -189,6 +190,86 @@ def status_note(statuses: dict[str, dict], pass_criteria: list[str] | tuple[str,
                      for status, s in statuses.items())
 
 
+# A consistent filter's error is within its 3σ on one axis 99.73 % of the time, on all three at once about 99.2 %:
+# a share of the steps below 0.99 says the filter is too sure of itself.
+KNOWLEDGE_FLOOR = 0.99
+# The attitude variance 10 s after an outage more than 10 % above its value when the outage began: the filter has not
+# come back yet.
+VARIANCE_CEILING = 1.1
+
+
+def _fdir_counts(reports: list[dict]) -> dict:
+    """The wheel-failure detector over the samples that ran it (their ``metrics["fdir"]``). A sample with a wheel fault
+    is detected when its faulted wheel was isolated after the fault began (none missed); a missed one counts as an
+    infinite detection delay, so the p99 says so instead of being read on the detected samples only."""
+    faulted = [f for f in reports if f["wheel_faults"]]
+    delays = np.array([math.inf if f["missed"] or f.get("detection_delay_s") is None else f["detection_delay_s"]
+                       for f in faulted], dtype=float)
+    return {"samples": len(reports), "with_wheel_fault": len(faulted), "detected": int(np.isfinite(delays).sum()),
+            "missed": sum(bool(f["missed"]) for f in faulted),
+            "false_alarms": sum(int(f["false_alarms"]) for f in reports),
+            "false_alarm_samples": sum(f["false_alarms"] > 0 for f in reports),
+            "detection_delay_p50_s": percentile(delays, 50), "detection_delay_p99_s": percentile(delays, 99),
+            "clipped_after_isolation": sum((f.get("clipped_after_isolation_s") or 0.0) > 0.0 for f in reports),
+            "infeasible_after_isolation": sum(f.get("feasible_after") is False for f in reports)}
+
+
+def fault_summary(rows: list[dict]) -> dict:
+    """What the faults did over a campaign's rows (summary.json → ``faults``; comparison.json, per controller):
+    ``samples_with_fault`` (a drawn fault, or a wheel fault the detector was told of), and where the rows have them:
+    ``fdir`` (:func:`_fdir_counts`), ``knowledge_within_3sigma`` (n, min, ``below_0p99``: the samples below
+    :data:`KNOWLEDGE_FLOOR`) and ``outage_variance_ratio`` (n, max, ``above_1p1``: above :data:`VARIANCE_CEILING`)."""
+    reports = [r["metrics"]["fdir"] for r in rows if isinstance(r["metrics"].get("fdir"), dict)]
+    faulted = ["fault_start_s" in r.get("params", {}) or bool((r["metrics"].get("fdir") or {}).get("wheel_faults"))
+               for r in rows]
+    out: dict[str, Any] = {"samples_with_fault": sum(faulted)}
+    if reports:
+        out["fdir"] = _fdir_counts(reports)
+    know = [v for r in rows if (v := sample_value(r, "knowledge_within_3sigma")) is not None]
+    if know:
+        out["knowledge_within_3sigma"] = {"n": len(know), "min": min(know),
+                                          "below_0p99": sum(v < KNOWLEDGE_FLOOR for v in know)}
+    ratio = [v for r in rows if (v := sample_value(r, "outage_variance_ratio")) is not None]
+    if ratio:
+        out["outage_variance_ratio"] = {"n": len(ratio), "max": max(ratio),
+                                        "above_1p1": sum(v > VARIANCE_CEILING for v in ratio)}
+    return out
+
+
+def _seconds(value: float | None) -> str:
+    """A detection delay of summary.json (of samples with a wheel fault): null is a missed sample's infinity."""
+    return "inf" if value is None or math.isinf(value) else f"{value:.3g} s"
+
+
+def _samples(k: int) -> str:
+    return f"{k} sample{'' if k == 1 else 's'}"
+
+
+def fault_lines(faults: dict) -> list[str]:
+    """The faults' statistics in short phrases (a campaign's summary prints one per line, a comparison's note joins
+    them); none for a campaign without faults, whose filter and detector have nothing to show."""
+    fd, know, ratio = faults.get("fdir"), faults.get("knowledge_within_3sigma"), faults.get("outage_variance_ratio")
+    if not (faults.get("samples_with_fault") or ratio or (fd and fd["false_alarms"])):
+        return []
+    lines = []
+    if fd and (fd["with_wheel_fault"] or fd["false_alarms"]):
+        alarms = f" ({_samples(fd['false_alarm_samples'])})" if fd["false_alarms"] else ""
+        text = (f"wheel faults {fd['with_wheel_fault']}: detected {fd['detected']}, missed {fd['missed']}, "
+                f"false alarms {fd['false_alarms']}{alarms}")
+        if fd["with_wheel_fault"]:
+            text += (f"; delay p50 {_seconds(fd['detection_delay_p50_s'])}, "
+                     f"p99 {_seconds(fd['detection_delay_p99_s'])}")
+        lines.append(text + f"; cut after isolation {fd['clipped_after_isolation']}, infeasible after it "
+                            f"{fd['infeasible_after_isolation']}")
+    if know:
+        lines.append(f"knowledge within 3σ: min {know['min']:.4g}, {_samples(know['below_0p99'])} below "
+                     f"{KNOWLEDGE_FLOOR:g}")
+    if ratio:
+        lines.append(f"outage variance ratio 10 s after: max {ratio['max']:.3g}, {_samples(ratio['above_1p1'])} above "
+                     f"{VARIANCE_CEILING:g}")
+    return lines
+
+
 def summarize(campaign: MonteCarloConfig, rows: dict[int, dict], base: dict) -> dict:
     """The campaign's summary from its rows (samples beyond ``campaign.samples`` are left out)."""
     chosen = [rows[i] for i in sorted(rows) if i < campaign.samples]
@@ -211,6 +292,7 @@ def summarize(campaign: MonteCarloConfig, rows: dict[int, dict], base: dict) -> 
         statuses=statuses,
         by_status=by_status(chosen),
         bending=_bending(chosen),
+        faults=fault_summary(chosen),
         metrics={k: _stats([sample_value(r, k) for r in chosen]) for k in metric_names},
         parameters_drawn={k: _stats([r["params"].get(k) for r in chosen]) for k in param_names},
         failures=[_brief(r) for r in ranked if not r["pass"]],
@@ -368,6 +450,7 @@ def summary_table(summary: dict) -> str:
         lines.append(render([Column("metric"), Column("unit"), *(Column(c, "", ".4g") for c in ("p1", "p50", "p99",
                                                                                                 "worst"))],
                             body, METRIC_LEGEND))
+    lines += [wrap(line) for line in fault_lines(summary.get("faults", {}))]
     lines += _failures(summary["failures"])
     t = summary["throughput"]
     if t["compute_s_per_sample"] is not None:
@@ -403,5 +486,5 @@ def sample_table(row: dict, label: str = "sample") -> str:
     if params:
         lines.append(render([Column("drawn parameter"), Column("value", "", ".6g")], [list(p) for p in params],
                             "the unit is the name's last part (kgm2: kg m², Nm_rad: N m/rad, Nms_rad: N m s/rad, "
-                            "rad_s: rad/s, deg: degrees; no unit part: dimensionless)"))
+                            "rad_s: rad/s, deg: degrees, deg_h: deg/h, s: seconds; no unit part: dimensionless)"))
     return "\n".join(lines)
