@@ -173,7 +173,7 @@ def cmd_check(args) -> int:
     """``pptc check NAME``: the run's checks and its feasibility report; runs and writes nothing."""
     scenario = _scenario(args.name)
     cfg = resolve_config(scenario, args.config, args.set or [], args.controller)
-    check_run(scenario, cfg, args.seed)
+    check_run(scenario, cfg, args.seed, args.prefix)  # the warnings too (an infeasible maneuver, an outage)
     if scenario.feasibility is None:
         print(f"{args.name}: every check passed (this scenario has no actuator to check the maneuver against)")
         return EXIT_OK

@@ -263,3 +263,44 @@ def test_slew_rw_is_feasible_with_all_wheels_and_with_any_three():
         report = built.feasibility_without(0, [w])
         assert report.feasible, (w, report.message)
         assert max(r["need"] / r["limit"] for r in report.rows) > 0.8  # sized near the 3-wheel envelope, not far in it
+
+
+# ----------------------------------------------------------------------------------------- outages before the run
+def test_the_outage_model_is_farrenkopfs_filter_and_predicts_the_mekfs_growth():
+    """The single-axis Riccati steady state (scipy's DARE) is Farrenkopf's closed form; through an outage the
+    prediction from the filter's start matches the flight MEKF's own 3σ on the boresight axis (the largest)."""
+    from scenarios.attitude.navigation import farrenkopf
+    from scenarios.attitude.outages import outage_growth, steady_state
+    from scenarios.attitude.scenarios import SlewConfig, run_attitude
+    from scenarios.config import apply_overrides
+    from scenarios.registry import RunContext
+
+    p = load_satellite_params("scenarios/configs/default_spacecraft.toml")
+    st, g = p.sensors.star_tracker, p.sensors.gyro
+    for sn in np.sqrt(np.diag(st.covariance_B)):
+        prior, post = steady_state(sn, g.angle_random_walk, g.rate_random_walk, st.period)
+        assert (prior[0, 0], post[0, 0]) == pytest.approx(farrenkopf(sn, g.angle_random_walk, g.rate_random_walk,
+                                                                     st.period), rel=1e-8)
+    cfg = apply_overrides(SlewConfig(), ["t_final=100.0", 'spacecraft.overrides=["faults = [{kind = '
+                                         '\\"star_tracker_outage\\", start = 30.0, end = 100.0}]"]'])
+    out = run_attitude(cfg, RunContext())
+    filter_3sigma = float(np.max(out.timeseries["attitude_3sigma_B"][-1]))
+    sn = float(np.max(np.sqrt(np.diag(st.covariance_B))))
+    predicted = 3.0 * outage_growth(sn, g.angle_random_walk, g.rate_random_walk, st.period, 30.0, 70.0,
+                                    math.radians(cfg.navigation.initial_bias_std_deg_h) / 3600.0)
+    assert predicted == pytest.approx(filter_3sigma, rel=0.2)  # (the model leaves out the axes' coupling)
+    assert out.metrics["knowledge_within_3sigma"] >= 0.99
+
+
+def test_an_outage_the_funnel_is_not_designed_for_is_warned_of():
+    from scenarios.attitude.scenarios import SlewConfig, outage_warnings
+    from scenarios.config import apply_overrides
+
+    def warnings(a, b):
+        cfg = apply_overrides(SlewConfig(), ["t_final=175.0"])
+        p = load_satellite_params("scenarios/configs/default_spacecraft.toml")
+        return outage_warnings(cfg, dataclasses.replace(p, faults=(StarTrackerOutage(a, b),)))
+
+    assert warnings(30.0, 30.5) == []
+    (text,) = warnings(30.0, 100.0)
+    assert "faults[0]" in text and "70 s from 30 s" in text and "rho_T_deg = 0.0048" in text

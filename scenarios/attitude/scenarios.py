@@ -34,6 +34,7 @@ from scenarios.attitude.guidance import GroundScan, Guidance, SmoothEigenaxisSle
 from scenarios.attitude.loop import SHARED_COLUMNS, AttitudeLoop, AttitudeResult, truth_layout
 from scenarios.attitude.metrics import MetricsSetup
 from scenarios.attitude.navigation import MEKF, IdealNavigation, RawSensors, farrenkopf
+from scenarios.attitude.outages import outage_growth
 from scenarios.attitude.table import attitude_table
 from scenarios.config import ConfigError
 from scenarios.registry import RunContext, RunOutput, Scenario
@@ -608,10 +609,45 @@ def check_attitude(cfg: SlewConfig, seed: int) -> Built:
     return build(cfg, [spacecraft_params(cfg, seed)])
 
 
+def outage_warnings(cfg: SlewConfig, p: SatelliteParams) -> list[str]:
+    """A star-tracker outage (a fault, or an outage window) that the funnel's design does not account for: with the
+    gyro alone the filter's predicted 3σ knowledge error grows by more than 10 % and beyond half of ρ_T by the
+    outage's end (the design rule of docs/attitude.md; scenarios/attitude/outages.py, from the covariance the filter
+    has when the outage begins)."""
+    st, g = p.sensors.star_tracker, p.sensors.gyro
+    if cfg.navigation.kind != "mekf" or not st.noisy:
+        return []
+    windows = [(f"faults[{i}]", f.start, f.end) for i, f in enumerate(p.faults) if f.kind == "star_tracker_outage"]
+    windows += [(f"sensors.star_tracker.outages[{i}]", a, b) for i, (a, b) in enumerate(st.outages)]
+    sn = np.sqrt(np.diag(st.covariance_B))
+    rho_T, bias, out = cfg.controller.rho_T_deg, cfg.navigation.initial_bias_std_deg_h * DEG / 3600.0, []
+    for key, a, b in windows:
+        if a >= cfg.t_final:
+            continue
+        d = min(b, cfg.t_final) - a
+
+        def three_sigma(duration, a=a):
+            return np.array([3.0 * outage_growth(x, g.angle_random_walk, g.rate_random_walk, st.period, a, duration,
+                                                 bias) for x in sn]) / DEG
+
+        before, after = three_sigma(0.0), three_sigma(d)
+        axis = int(np.argmax(after))
+        if after[axis] > 0.5 * rho_T and after[axis] > 1.1 * before[axis]:
+            bound = float(np.sqrt(np.sum((rho_T + after) ** 2)))
+            out.append(f"spacecraft {key}: a star-tracker outage of {d:.4g} s from {a:.4g} s: on the gyro alone the "
+                       f"predicted 3σ knowledge error about B axis {'xyz'[axis]} grows from {before[axis]:.3g}° to "
+                       f"{after[axis]:.3g}° by its end, more than half of controller.rho_T_deg = {rho_T:g}° (the "
+                       "funnel is designed for the filter's steady state, without outages): the funnel keeps the "
+                       f"navigated error, so the true error is then bounded by {bound:.3g}° instead of precision_deg "
+                       f"= {cfg.precision_deg:g}°")
+    return out
+
+
 def _warnings(cfg: SlewConfig, seed: int) -> list[str]:
     """The checks of a run (ConfigError), and what the user should know before it starts."""
-    report = check_attitude(cfg, seed).feasibility[0]
-    out = []
+    built = check_attitude(cfg, seed)
+    report = built.feasibility[0]
+    out = outage_warnings(cfg, built.params[0])
     r = cfg.reference
     if r.profile != "scan" and abs(r.angle_deg) > 180.0:
         out.append(f"reference.angle_deg = {r.angle_deg:g}°: the slew flies the long way round, {abs(r.angle_deg):g}° "
