@@ -247,7 +247,7 @@ def wheel_rows():
     drawn after the end of their run (the detector was told of none; one false alarm)."""
     reports = [fdir([(k % 4, 10.0)], [hit(k % 4, 0.1 * (k + 1))], clipped=0.5 if k == 0 else 0.0,
                     feasible_after=k != 1) for k in range(6)]
-    reports += [fdir([(2, 10.0)], missed=[{"wheel": 2}]),
+    reports += [fdir([(2, 10.0)], missed=[{"wheel": 2, "asked_after_fault": False}]),
                 fdir([(3, 10.0)], [alarm(3)], clipped=0.0, feasible_after=True),
                 fdir(), fdir(detections=[alarm(1)], clipped=0.0, feasible_after=True)]
     know = [1.0, 0.995, 0.98, 0.999, 0.97, 1.0, 1.0, 1.0, 1.0, 1.0]
@@ -259,7 +259,8 @@ def test_the_fault_summary_counts_the_detector_on_hand_made_rows():
     s = fault_summary(wheel_rows())
     assert s["samples_with_fault"] == 10
     assert s["fdir"] == {
-        "samples": 10, "with_wheel_fault": 8, "detected": 6, "missed": 1, "false_alarms": 2, "false_alarm_samples": 2,
+        "samples": 10, "with_wheel_fault": 8, "detected": 6, "missed": 1, "missed_unasked": 1, "false_alarms": 2,
+        "false_alarm_samples": 2,
         # eight delays, the missed and the falsely isolated ones infinite: p50 the 4th smallest, p99 the largest
         "detection_delay_p50_s": pytest.approx(0.4), "detection_delay_p99_s": math.inf,
         "clipped_after_isolation": 1, "infeasible_after_isolation": 1}
@@ -295,7 +296,8 @@ def test_the_summary_and_the_comparison_print_the_fault_lines():
     summary = summarize(c, dict(enumerate(rows)), {"samples": len(rows)})
     stored = json.loads(json.dumps(jsonable(summary)))  # as pptc show reads it: the infinite p99 is null
     assert stored["faults"]["fdir"]["detection_delay_p99_s"] is None
-    want = ("wheel faults 8: detected 6, missed 1, false alarms 2 (2 samples); delay p50 0.4 s, p99 inf; cut after "
+    want = ("wheel faults 8: detected 6, missed 1 (1 never asked for more than the threshold after the fault), "
+            "false alarms 2 (2 samples); delay p50 0.4 s, p99 inf; cut after "
             "isolation 1, infeasible after it 1")
     assert fault_lines(stored["faults"]) == fault_lines(summary["faults"])
     assert fault_lines(summary["faults"])[0] == want

@@ -176,6 +176,7 @@ def _detect(u_of_k, failed: int, k_fail: int, steps: int, fdir: FdirParams, dt=0
             if not (w == failed and k >= k_fail):
                 speed[0, w] += u[w] / J_S * dt
         u_prev[0] = u
+    _detect.state = state[0]
     return state[0, 3 * W : 4 * W], G_pinv[0]
 
 
@@ -194,6 +195,11 @@ def test_the_detector_cannot_see_a_wheel_that_is_not_asked_for_torque():
     u = 0.5 * fdir.threshold
     at, _ = _detect(lambda k: np.array([u, u, u]), failed=0, k_fail=10, steps=500, fdir=fdir)
     assert np.all(np.isnan(at))
+    from scenarios.attitude.fdir import fdir_report
+
+    report = fdir_report(_detect.state, np.eye(3), _orthogonal(WheelOff(0, 0.1)), fdir, 0.01, 5.0, ["x", "y", "z"])
+    assert report["missed"] == [{"wheel": 0, "name": "x", "fault": "wheel_off", "start_s": 0.1,
+                                 "asked_after_fault": False}]
 
 
 def test_fdir_parameters_are_checked():

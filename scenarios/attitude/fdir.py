@@ -36,8 +36,9 @@ FDIR_WIDTH = 4
 
 def fdir_width(W: int) -> int:
     """Per-satellite state: previous Ω (W), r̄ (W), time above (W), isolated at (W, NaN: healthy), previous ω̂ (3),
-    started (1), the time the allocation was cut at a motor limit since the first isolation (1)."""
-    return 4 * W + 5
+    started (1), the time the allocation was cut at a motor limit since the first isolation (1), the last time each
+    wheel's drive applied more than the threshold (W, −inf: never)."""
+    return 5 * W + 5
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,7 @@ class FdirParams:
 def fdir_state(n: int, W: int) -> np.ndarray:
     s = np.zeros((n, fdir_width(W)))
     s[:, 3 * W : 4 * W] = np.nan
+    s[:, 4 * W + 5 :] = -np.inf
     return s
 
 
@@ -125,6 +127,8 @@ def detect_into(t, dt, wheel_speed, omega_hat, u_applied, clipped, G, spin_inert
                         isolated[c] = not math.isnan(s[3 * W + c])
                     _isolate(j, w, G, G_pinv, isolated)
                     s[3 * W + w] = t
+            if abs(u_applied[j, w]) > fdir_p[2] * u_limit[j, w]:
+                s[4 * W + 5 + w] = t - dt  # (the torque of the period that ended now)
             s[w] = wheel_speed[j, w]
             out[j, w] = s[W + w]
             out[j, W + w] = 0.0 if math.isnan(s[3 * W + w]) else 1.0
@@ -150,8 +154,9 @@ def fdir_report(state: np.ndarray, G_pinv: np.ndarray, params, fdir: FdirParams,
         detections.append({"wheel": int(w), "name": wheel_names[w], "at_s": float(at[w]),
                            "fault": None if f is None else f.kind,
                            "delay_s": None if f is None else float(at[w] - f.start), "false_alarm": f is None})
-    missed = [{"wheel": f.wheel, "name": wheel_names[f.wheel], "fault": f.kind, "start_s": f.start}
-              for f in faults if np.isnan(at[f.wheel])]
+    asked = state[4 * W + 5 : 5 * W + 5]  # the last time each drive applied more than the threshold
+    missed = [{"wheel": f.wheel, "name": wheel_names[f.wheel], "fault": f.kind, "start_s": f.start,
+               "asked_after_fault": bool(asked[f.wheel] >= f.start)} for f in faults if np.isnan(at[f.wheel])]
     delays = [d["delay_s"] for d in detections if d["delay_s"] is not None]
     return {
         "enabled": fdir.enabled, "time_constant_s": fdir.time_constant, "threshold_fraction": fdir.threshold,

@@ -207,6 +207,9 @@ def _fdir_counts(reports: list[dict]) -> dict:
                        for f in faulted], dtype=float)
     return {"samples": len(reports), "with_wheel_fault": len(faulted), "detected": int(np.isfinite(delays).sum()),
             "missed": sum(bool(f["missed"]) for f in faulted),
+            # a missed wheel that was never asked for more than the threshold after its fault: no residual could show
+            "missed_unasked": sum(bool(f["missed"]) and not any(m.get("asked_after_fault", True) for m in f["missed"])
+                                  for f in faulted),
             "false_alarms": sum(int(f["false_alarms"]) for f in reports),
             "false_alarm_samples": sum(f["false_alarms"] > 0 for f in reports),
             "detection_delay_p50_s": percentile(delays, 50), "detection_delay_p99_s": percentile(delays, 99),
@@ -254,7 +257,9 @@ def fault_lines(faults: dict) -> list[str]:
     lines = []
     if fd and (fd["with_wheel_fault"] or fd["false_alarms"]):
         alarms = f" ({_samples(fd['false_alarm_samples'])})" if fd["false_alarms"] else ""
-        text = (f"wheel faults {fd['with_wheel_fault']}: detected {fd['detected']}, missed {fd['missed']}, "
+        unasked = (f" ({fd['missed_unasked']} never asked for more than the threshold after the fault)"
+                   if fd.get("missed_unasked") else "")
+        text = (f"wheel faults {fd['with_wheel_fault']}: detected {fd['detected']}, missed {fd['missed']}{unasked}, "
                 f"false alarms {fd['false_alarms']}{alarms}")
         if fd["with_wheel_fault"]:
             text += (f"; delay p50 {_seconds(fd['detection_delay_p50_s'])}, "
