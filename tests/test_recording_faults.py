@@ -21,7 +21,7 @@ SHORT = ["t_final=12.0", "control.period=0.02", "controller.T=10.0", "reference.
 # every kind: wheel2 off during the slew (isolated), wheel0 seized too late to be found (missed), a torque drop that
 # ends, one that starts after the run, a star-tracker outage of each key, a gyro bias step
 FAULTS = ('faults = [{kind = "wheel_off", wheel = 2, start = 3.0}, '
-          '{kind = "wheel_stuck", wheel = 0, start = 11.8, time_constant = 2.0}, '
+          '{kind = "wheel_stuck", wheel = 0, start = 11.9, time_constant = 2.0}, '
           '{kind = "torque_drop", factor = 0.8, start = 5.0, end = 6.0}, '
           '{kind = "torque_drop", factor = 0.5, start = 50.0}, '
           '{kind = "star_tracker_outage", start = 1.0, end = 2.0}, '
@@ -66,7 +66,7 @@ def test_every_fault_is_an_event_at_its_start_and_at_its_end(faulted):
     _event_at(ev, 4.0, "fault: gyro bias step of [4.13, 0, 0] deg/h", "to the end of the run")
     _event_at(ev, 5.0, "fault: torque drop", "0.8", "for 1 s (until 6 s)")
     _event_at(ev, 6.0, "fault: torque drop", "0.8", "over after 1 s")
-    _event_at(ev, 11.8, "fault: wheel wheel0 stuck", "time constant 2 s", "to the end of the run")
+    _event_at(ev, 11.9, "fault: wheel wheel0 stuck", "time constant 2 s", "to the end of the run")
     _event_at(ev, t_end, "fault: torque drop", "0.5", "scheduled from 50 s: after the run's end")
     assert sum("fault:" in e for _, e in ev) == 6 + 3 + 1  # each fault started, the three that end, the late one
 
@@ -83,7 +83,7 @@ def test_the_detection_the_reallocation_and_the_miss_are_events(faulted):
     assert fdir["feasible_after"]
     _event_at(ev, at, "feasibility with the wheels left: feasible", fdir["feasibility_after"])
     assert [m["name"] for m in fdir["missed"]] == ["wheel0"]
-    _event_at(ev, out.timeseries["t"][-1], "detector: missed the fault of wheel wheel0 (wheel_stuck from 11.8 s)")
+    _event_at(ev, out.timeseries["t"][-1], "detector: missed the fault of wheel wheel0 (wheel_stuck from 11.9 s)")
     assert not any("false alarm" in e for _, e in ev)
 
 
@@ -102,7 +102,7 @@ def test_the_wheel_tab_has_the_residual_its_threshold_and_the_failed_wheel(fault
         assert t_f[0] == pytest.approx(at) and t_f[-1] == pytest.approx(s["t"][-1]) and np.array_equal(v[:, 0], y[k:])
         t_x, v = series(path, f"{root}/isolation/wheel2")
         assert t_x == pytest.approx([at]) and v[0, 0] == y[k]
-        for i, wheel, start in ((0, "wheel2", 3.0), (1, "wheel0", 11.8)):
+        for i, wheel, start in ((0, "wheel2", 3.0), (1, "wheel0", 11.9)):
             t_d, _ = series(path, f"{root}/fault/{i}_{wheel}")
             assert t_d == pytest.approx([start])
     assert abs(r[k, 2]) > limit  # it was isolated beyond its threshold

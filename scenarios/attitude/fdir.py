@@ -46,9 +46,9 @@ class FdirParams:
     """The wheel-failure detector (reaction wheels only; docs/attitude.md, "Faults")."""
 
     enabled: bool = True  # isolate a wheel whose residual torque stays above the threshold, allocate over the rest
-    time_constant: float = 0.2  # s, τ_r of the residual's low-pass
+    time_constant: float = 0.05  # s, τ_r of the residual's low-pass
     threshold: float = 0.02  # fraction of each wheel's motor torque limit (flight-grade noise: < 1e-5 of it)
-    confirm_time: float = 0.5  # s the filtered residual must stay above the threshold
+    confirm_time: float = 0.2  # s the filtered residual must stay above the threshold
 
     def __post_init__(self):
         if not isinstance(self.enabled, bool):
