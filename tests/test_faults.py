@@ -310,3 +310,20 @@ def test_an_outage_the_funnel_is_not_designed_for_is_warned_of():
     assert warnings(30.0, 30.5) == []
     (text,) = warnings(30.0, 100.0)
     assert "faults[0]" in text and "70 s from 30 s" in text and "rho_T_deg = 0.0048" in text
+
+
+def test_a_torque_drop_is_a_cut_the_controller_is_told_of_and_the_metrics_count():
+    from scenarios.attitude.scenarios import SlewConfig, run_attitude
+    from scenarios.config import apply_overrides
+    from scenarios.registry import RunContext
+
+    cfg = apply_overrides(SlewConfig(), ["t_final=40.0", 'spacecraft.overrides=["faults = [{kind = \\"torque_drop\\", '
+                                                         'factor = 0.3, start = 5.005, end = 12.0}]"]'])
+    out = run_attitude(cfg, RunContext())
+    s, m = out.timeseries, out.metrics
+    t = s["t"]
+    cut = np.any(s["torque_deficit_B"] != 0.0, axis=1)
+    assert np.all(np.abs(s["torque_B"][(t >= 5.01) & (t < 12.0)]) <= 0.3 * 40.0 + 1e-12)  # the dropped limit
+    assert cut[(t >= 5.01) & (t < 12.0)].any() and not cut[t >= 12.0 + 1.0].any()
+    assert m["saturated_time_s"] > 0 and not m["targets"]["torque_unsaturated"]["met"]
+    assert m["funnel_widened_by"].startswith("the actuator cut the command") and m["recovered"]

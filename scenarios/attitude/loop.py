@@ -221,11 +221,16 @@ def _deficit_into(tau_in, tau_applied, tau_cmd, u_cmd, u_applied, flags, deficit
     was held, else exactly 0 (with wheels, τ asked and τ applied differ by rounding even when nothing was cut)."""
     for j in range(tau_in.shape[0]):
         cut = flags[j, CLIPPED] != 0
+        dropped = False  # a torque drop cut the command: it counts as a limit's cut (saturated_time_s, …)
         if u_cmd.shape[1] == 0:
             for i in range(3):
-                cut = cut or tau_applied[j, i] != tau_cmd[j, i]
+                dropped = dropped or tau_applied[j, i] != tau_cmd[j, i]
         for w in range(u_cmd.shape[1]):
             cut = cut or u_applied[j, w] != u_cmd[j, w]
+            dropped = dropped or (u_applied[j, w] != u_cmd[j, w] and u_applied[j, w] != 0.0)  # (0: a speed limit)
+        if dropped:
+            flags[j, CLIPPED] = 1
+        cut = cut or dropped
         for i in range(3):
             deficit[j, i] = tau_in[j, i] - tau_applied[j, i] if cut else 0.0
 
