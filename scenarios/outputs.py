@@ -117,6 +117,8 @@ _ATTITUDE = (
           "at steps without one"),
     Array("star_tracker_time", "(K,)", "s", "-", "the time stamp of that sample: when it was taken (it arrives the "
           "tracker's latency later), NaN at steps without one"),
+    Array("bias_resets", "(K,)", "count", "-", "how many times the filter's bias monitor has reset its bias "
+          "covariance so far (a gyro bias step found; 0 without a filter)"),
     Array("torque_deficit_B", "(K, 3)", "N m", "B", "the torque commanded minus the torque applied where the "
           "actuator cut the command (a torque limit, a wheel at its speed limit); exactly 0 elsewhere"),
     Array("funnel_relaxation", "(K, 3)", "rad", "B axes", "how much wider than ρ(t) the bound each axis's error is "

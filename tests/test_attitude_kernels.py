@@ -162,7 +162,8 @@ def test_sensor_kernel_matches_numpy_and_noise_blocks_equal_single_draws():
         qvel = rng.normal(size=3 * n)
         q_st, info, w, qt, wt = np.empty((n, 4)), np.empty((n, 2)), np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 3))
         sense_into(k, dt, qpos, qvel, iq, iv, np.zeros((n, 0), dtype=np.int64), suite.st_f, suite.schedule(dt),
-                   suite.outages, suite.gyro_f, block[k], state, q_st, info, w, np.empty((n, 0)), qt, wt)
+                   suite.outages, suite.gyro_f, suite.bias_steps, block[k], state, q_st, info, w, np.empty((n, 0)), qt,
+                   wt)
         q_now = qpos[iq] / np.linalg.norm(qpos[iq], axis=1, keepdims=True)
         q_np, w_np, bias = ref_np.sense(k, dt, q_prev, q_now, qvel[iv], bias, suite.st_f, suite.gyro_f[:, 0],
                                         suite.gyro_f[:, 1], block[k])
@@ -198,8 +199,10 @@ def test_actuator_kernels_match_numpy():
     # torque pulses (τ, start, end): on at the step's midpoint 2.0005 s or not (end excluded, start included)
     pulses = np.array([[1.0, 2.0, 3.0, 2.0005, 2.5, 10.0, 20.0, 30.0, 1.0, 2.0005],
                        [0.5, 0.0, 0.0, 2.0006, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
-    apply_into(2.0, 1e-3, tau_cmd, u_cmd, qvel, iv_rot, iv_w, iv_w, np.full((n, W), 600.0), const, amp, freq, phase,
-               True, pulses, qfrc, ctrl, applied)
+    no_faults, limits = np.zeros((n, 0)), np.full((n, W), 0.5)
+    apply_into(2.0, 1e-3, tau_cmd, u_cmd, qvel, iv_rot, iv_w, iv_w, np.zeros((n, 3)), limits, np.full((n, W), 600.0),
+               np.ones((n, W)), const, amp, freq, phase, True, pulses, no_faults, qfrc, ctrl, np.empty((n, 3)), applied,
+               np.empty((n, W)))
     blocked = (np.abs(speed) >= 600.0) & (u_cmd * speed > 0)
     assert np.array_equal(applied, np.where(blocked, 0.0, u_cmd))
     on = np.array([[1.0, 2.0, 3.0], [0.0, 0.0, 0.0]])

@@ -80,7 +80,7 @@ def simulate(st: dict, gyro: dict, *, n: int, t_end: float, dt: float, rates: np
         r_now = r0 * Rotation.from_rotvec(turned)
         qpos = _scalar_first(r_now).ravel()
         sense_into(k, dt, qpos, w_now.ravel(), iq, iv, no_wheels, suite.st_f, sched, suite.outages, suite.gyro_f,
-                   noise[k % 1024], sens, q_st, info, w_meas, ws, q_true, w_true)
+                   suite.bias_steps, noise[k % 1024], sens, q_st, info, w_meas, ws, q_true, w_true)
         mekf_kernel(t, dt, (q_st, info, w_meas, ws, q_true, w_true), nav.params, x, est, sig)
         if k % record_every == 0:
             dtheta = (_rot(x[:, 0:4]).inv() * r_now).as_rotvec()
@@ -208,8 +208,8 @@ def test_star_tracker_samples_on_time_with_its_covariance_and_latency():
     noise = suite.block(300)
     for k in range(300):
         sense_into(k, dt, qpos, np.zeros(3 * n), np.arange(4 * n).reshape(n, 4), np.arange(3 * n).reshape(n, 3),
-                   np.zeros((n, 0), dtype=np.int64), suite.st_f, sched, suite.outages, suite.gyro_f, noise[k], sens,
-                   q_st, info, *out)
+                   np.zeros((n, 0), dtype=np.int64), suite.st_f, sched, suite.outages, suite.gyro_f, suite.bias_steps,
+                   noise[k], sens, q_st, info, *out)
         if info[0, 0]:
             stamps.append((k * dt, info[0, 1]))
             errors.append((r0.inv() * _rot(q_st)).as_rotvec())
@@ -233,7 +233,7 @@ def test_gyro_noise_bias_walk_and_integration():
                                          np.zeros((n, 4)), np.zeros((n, 3))]
     qpos = np.tile([1.0, 0.0, 0.0, 0.0], n)
     args = (np.arange(4 * n).reshape(n, 4), np.arange(3 * n).reshape(n, 3), np.zeros((n, 0), dtype=np.int64),
-            suite.st_f, suite.schedule(dt), suite.outages, suite.gyro_f)
+            suite.st_f, suite.schedule(dt), suite.outages, suite.gyro_f, suite.bias_steps)
     noise = suite.block(200)
     w, b = [], []
     for k in range(200):
@@ -249,7 +249,7 @@ def test_gyro_noise_bias_walk_and_integration():
     s1, o1 = quiet.initial_state(), [np.zeros((1, 4)), np.zeros((1, 2)), np.zeros((1, 3)), np.zeros((1, 0)),
                                      np.zeros((1, 4)), np.zeros((1, 3))]
     a1 = (np.arange(4).reshape(1, 4), np.arange(3).reshape(1, 3), np.zeros((1, 0), dtype=np.int64), quiet.st_f,
-          quiet.schedule(dt), quiet.outages, quiet.gyro_f)
+          quiet.schedule(dt), quiet.outages, quiet.gyro_f, quiet.bias_steps)
     turns = [Rotation.from_rotvec([0.3 * (k * dt) ** 2, 0.1 * k * dt, 0.0]) for k in range(3)]
     for k, r in enumerate(turns):
         sense_into(k, dt, _scalar_first(r), np.zeros(3), *a1, np.zeros((1, 9)), s1, *o1)

@@ -112,6 +112,7 @@ def _constants(sat_f, W):
 N_NAV = NAV_SIGNALS.size
 NAV_3SIGMA = NAV_SIGNALS.slices["attitude_3sigma_B"][0].start  # columns of nav_sig the watch reads
 NAV_ST_TIME = NAV_SIGNALS.slices["star_tracker_time"][0].start
+NAV_RESETS = NAV_SIGNALS.slices["bias_resets"][0].start
 MEAS_WIDTH = 4 + 2 + 3 + 4 + 3  # per satellite, besides the wheels: q_st, st_info, ω̃, q_true, ω_true
 
 
@@ -362,7 +363,7 @@ def _watch_t(k, t, qpos, qvel, sat_i, flags, bus, watch_f, watch_i, acc, stop_in
             for i in range(3):
                 phi_kn[i] = 4.0 * s_kn[i]  # the knowledge error ≈ the rotation vector from B̂ to B (rad)
             accumulate_navigation(acc[j], k, watch_f[W_DT], phi_kn, nav_sig[j, NAV_3SIGMA : NAV_3SIGMA + 3],
-                                  not math.isnan(nav_sig[j, NAV_ST_TIME]))
+                                  not math.isnan(nav_sig[j, NAV_ST_TIME]), nav_sig[j, NAV_RESETS])
             finite = math.isfinite(cmd[j, 0]) and math.isfinite(cmd[j, 1]) and math.isfinite(cmd[j, 2])
             breach = watch_i[W_STOPS] != 0 and ratio >= 1.0
             if breach or not finite:  # the funnel first: at the barrier the law itself goes non-finite

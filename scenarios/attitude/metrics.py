@@ -37,9 +37,10 @@ __all__ = ["MetricsSetup", "accumulate", "accumulate_funnel", "accumulate_naviga
 # The navigation (accumulate_navigation): control steps with the knowledge error within the filter's 3σ on every
 # axis, steps with a filter's 3σ, the step and the largest attitude variance (3σ)² at the last star-tracker
 # delivery, the variance when the last outage began, the step at which to compare with it, the worst ratio.
+# Then the filter's bias resets so far and the step of the first.
 (KNOW_IN_3SIGMA, KNOW_3SIGMA_STEPS, LAST_ST_K, LAST_ST_VAR, PRE_OUTAGE_VAR, OUTAGE_CHECK_K,
- WORST_OUTAGE_RATIO) = range(40, 47)
-N_ACC = 47
+ WORST_OUTAGE_RATIO, BIAS_RESETS, FIRST_RESET_K) = range(40, 49)
+N_ACC = 49
 OUTAGE_GAP_S = 1.0  # s without a star-tracker sample that count as an outage
 OUTAGE_CHECK_S = 10.0  # s after an outage at which the filter's variance is compared with its value before it
 EV_SATURATED, EV_NEAR, EV_REINIT = 1, 2, 4  # the event bits of pptc.FunnelRecovery (pptc._recovery)
@@ -58,7 +59,7 @@ def new_accumulators(n_sat: int) -> np.ndarray:
     acc[:, RESIDUAL_PANEL] = -math.inf
     acc[:, (FIRST_WIDEN_K, LAST_RELAXED_K, FIRST_CUT_K, LAST_CUT_K, LAST_ABOVE_PRECISION)] = -1.0
     acc[:, MIN_EFF_MARGIN] = math.inf
-    acc[:, (LAST_ST_K, OUTAGE_CHECK_K, WORST_OUTAGE_RATIO)] = -1.0
+    acc[:, (LAST_ST_K, OUTAGE_CHECK_K, WORST_OUTAGE_RATIO, FIRST_RESET_K)] = -1.0
     return acc
 
 
@@ -151,11 +152,16 @@ def accumulate_funnel(acc, k, err_deg, precision_deg, ratio_eff, rho_a, events, 
 
 
 @njit(cache=True, error_model="numpy")
-def accumulate_navigation(acc, k, dt, knowledge_B, sigma3_B, delivered):
+def accumulate_navigation(acc, k, dt, knowledge_B, sigma3_B, delivered, resets):
     """Add control step k of one satellite for the navigation: the knowledge error (3,) (rad, B) against the
     filter's 3σ (3,) (rad; 0 without a filter), and whether a star-tracker sample was delivered at this step. A gap
     of more than OUTAGE_GAP_S between deliveries is an outage; OUTAGE_CHECK_S after it ends, the largest axis's
-    variance at the last delivery is compared with its value at the last delivery before the outage."""
+    variance at the last delivery is compared with its value at the last delivery before the outage. ``resets``:
+    the filter's bias resets so far."""
+    if resets > acc[BIAS_RESETS]:
+        if acc[FIRST_RESET_K] < 0:
+            acc[FIRST_RESET_K] = k
+        acc[BIAS_RESETS] = resets
     var = 0.0
     if sigma3_B[0] > 0.0:
         inside = True
@@ -283,6 +289,8 @@ def finalize(acc: np.ndarray, setup: MetricsSetup, disturbance_end: float = 0.0)
         "knowledge_within_3sigma": (float(acc[KNOW_IN_3SIGMA] / acc[KNOW_3SIGMA_STEPS]) if acc[KNOW_3SIGMA_STEPS]
                                     else None),
         "outage_variance_ratio": float(acc[WORST_OUTAGE_RATIO]) if acc[WORST_OUTAGE_RATIO] >= 0 else None,
+        "bias_resets": int(acc[BIAS_RESETS]),
+        "first_bias_reset_s": float(acc[FIRST_RESET_K] * dt) if acc[FIRST_RESET_K] >= 0 else None,
     }
     if m["peak_torque_cmd_Nm"] is not None and math.isnan(m["peak_torque_cmd_Nm"]):
         m["peak_torque_cmd_Nm"] = None

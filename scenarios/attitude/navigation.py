@@ -44,9 +44,11 @@ __all__ = ["MEKF", "NAV_SIGNALS", "Estimate", "IdealNavigation", "RawSensors", "
 
 # What every navigation logs (rad, rad/s, s): the bias estimate, the 3σ of the attitude and bias errors from the
 # filter's covariance (0 for a navigation without one), the star-tracker sample delivered at this step (MRP) and
-# its time stamp (NaN when none was).
+# its time stamp (NaN when none was), and how many times the filter's bias monitor has reset its bias covariance.
 NAV_SIGNALS = pptc.StateLayout(fields=(("bias_hat_B", (3,)), ("attitude_3sigma_B", (3,)), ("bias_3sigma_B", (3,)),
-                                       ("star_tracker_sigma_BN", (3,)), ("star_tracker_time", ())))
+                                       ("star_tracker_sigma_BN", (3,)), ("star_tracker_time", ()),
+                                       ("bias_resets", ())))
+_SIG_RESETS = NAV_SIGNALS.slices["bias_resets"][0].start
 
 
 class Estimate(NamedTuple):
@@ -86,6 +88,7 @@ def ideal_kernel(t, dt, meas, p, state, est, sig):
             ws_out[j, i] = ws[j, i]
         for i in range(9):
             sig[j, i] = 0.0
+        sig[j, _SIG_RESETS] = 0.0
         _log_sample(j, q_st, st_info, sig)
 
 
@@ -104,6 +107,7 @@ def raw_kernel(t, dt, meas, p, state, est, sig):
             ws_out[j, i] = ws[j, i]
         for i in range(9):
             sig[j, i] = 0.0
+        sig[j, _SIG_RESETS] = 0.0
         _log_sample(j, q_st, st_info, sig)
 
 
@@ -113,7 +117,7 @@ IDEAL, RAW, FILTER = 0, 1, 2  # the navigation's mode: params[2][1]
 
 def _no_filter(mode: int) -> tuple:
     """The parameters of a navigation without the filter: the MEKF's tuple, empty, and its mode."""
-    return (np.zeros((0, 9)), np.zeros((0, 3)), np.array([1, mode], dtype=np.int64))
+    return (np.zeros((0, 9)), np.zeros((0, _NOISE_WIDTH)), np.array([1, mode], dtype=np.int64))
 
 
 @njit(cache=True, error_model="numpy")
@@ -160,9 +164,14 @@ class RawSensors(_Unfiltered):
 # ----------------------------------------------------------------------------------------- the MEKF
 # state columns per satellite: q̂ (4), β̂ (3), P (36, row-major), then a ring of L slots, one per control step,
 # each the state at that step (q̂, β̂, P, after the step's propagation and updates) and the gyro sample that
-# propagated it (3)
+# propagated it (3), then the bias monitor (after the ring, at _RING + L·_SLOT): the running mean of the normalised
+# innovations (3) and the resets so far (1)
 _Q, _B, _P, _RING = 0, 4, 7, 43
 _SLOT = 46
+_MONITOR = 4
+# the noise parameters per satellite: σ_v, σ_u, the bias prior's variance, the monitor's gain a (0: off), its
+# threshold on |mean|, the bias variance it resets to
+_NOISE_WIDTH = 6
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -249,14 +258,16 @@ def _inv3(S):
 
 
 @njit(cache=True, error_model="numpy")
-def _update(x, q_meas, R):
+def _update(x, q_meas, R, z):
     """The star-tracker update: y = δθ of q̂⁻¹ ⊗ q_meas, K = P Hᵀ (H P Hᵀ + R)⁻¹ with H = [I 0], Joseph form, and
-    the reset q̂ ← q̂ ⊗ q(δθ̂), β̂ ← β̂ + δβ̂."""
+    the reset q̂ ← q̂ ⊗ q(δθ̂), β̂ ← β̂ + δβ̂; ``z`` (3,) ← the normalised innovation y_i/√S_ii."""
     dq, y = np.empty(4), np.empty(3)
     quat_conj_multiply_into(x[_Q : _Q + 4], q_meas, dq)
     quat_to_rotation_vector_into(dq, y)
     P = x[_P : _P + 36].reshape((6, 6))
     S = P[0:3, 0:3] + R
+    for i in range(3):
+        z[i] = y[i] / math.sqrt(S[i, i])
     K = np.ascontiguousarray(P[:, 0:3]) @ _inv3(S)
     dx = K @ y
     A = np.eye(6)
@@ -274,18 +285,40 @@ def _update(x, q_meas, R):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _late_update(x, k, k_m, q_meas, R, dt, sv, su, L):
+def _late_update(x, k, k_m, q_meas, R, dt, sv, su, L, z):
     """A sample taken at step k_m applied at its time: back to the state stored at k_m, update, and propagate
-    again with the gyro samples stored since."""
+    again with the gyro samples stored since. False when it was too old to apply."""
     if k - k_m >= L or k_m < 0:
-        return  # older than the ring (cannot happen when the latency fits it): dropped
+        return False  # older than the ring (cannot happen when the latency fits it): dropped
     slot = _RING + (k_m % L) * _SLOT
     for i in range(43):
         x[i] = x[slot + i]
-    _update(x, q_meas, R)
+    _update(x, q_meas, R, z)
     for kk in range(k_m + 1, k + 1):
         s = _RING + (kk % L) * _SLOT
         _propagate(x, x[s + 43 : s + 46], dt, sv, su)
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _monitor(x, m, z, gain, threshold, reset_var):
+    """The bias monitor, after an update: the running mean of the normalised innovations (white with zero mean
+    while the filter's model holds) leaves ±threshold on some axis when the gyro bias jumps; the bias covariance is
+    then reset to ``reset_var`` (its correlation with the attitude dropped), so the filter learns the new bias at
+    the star tracker's rate instead of its random walk's."""
+    alarm = False
+    for i in range(3):
+        x[m + i] += gain * (z[i] - x[m + i])
+        alarm = alarm or abs(x[m + i]) > threshold
+    if not alarm:
+        return
+    P = x[_P : _P + 36].reshape((6, 6))
+    for r in range(3):
+        for c in range(3):
+            P[r, 3 + c], P[3 + r, c] = 0.0, 0.0
+            P[3 + r, 3 + c] = reset_var if r == c else 0.0
+        x[m + r] = 0.0
+    x[m + 3] += 1.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -306,7 +339,7 @@ def _store_state(x, k, L):
 def _initialise(x, q_meas, R, p0_bias):
     for i in range(4):
         x[_Q + i] = q_meas[i]
-    for i in range(43 - _B):
+    for i in range(x.size - _B):  # (the ring and the monitor too)
         x[_B + i] = 0.0
     P = x[_P : _P + 36].reshape((6, 6))
     for r in range(3):
@@ -323,6 +356,8 @@ def mekf_kernel(t, dt, meas, p, state, est, sig):
     s_out, w_out, ws_out = est
     k = round(t / dt)
     L = ring[0]
+    m = _RING + L * _SLOT  # the monitor's columns
+    z = np.empty(3)
     for j in range(w.shape[0]):
         x = state[j]
         R = R_all[j].reshape((3, 3))
@@ -334,10 +369,13 @@ def mekf_kernel(t, dt, meas, p, state, est, sig):
         _store_gyro(x, k, w[j], L)  # before a late update: it propagates through this step's sample too
         if st_info[j, 0] > 0.0 and k > 0:
             k_m = round(st_info[j, 1] / dt)
+            applied = True
             if k_m == k:
-                _update(x, q_st[j], R)
+                _update(x, q_st[j], R, z)
             else:
-                _late_update(x, k, k_m, q_st[j], R, dt, sv, su, L)
+                applied = _late_update(x, k, k_m, q_st[j], R, dt, sv, su, L, z)
+            if applied and noise[j, 3] > 0.0:
+                _monitor(x, m, z, noise[j, 3], noise[j, 4], noise[j, 5])
         _store_state(x, k, L)  # after the updates: the state at t_k given every sample taken before t_k
         quat_to_mrp_into(x[_Q : _Q + 4], s_out[j])
         for i in range(3):
@@ -345,6 +383,7 @@ def mekf_kernel(t, dt, meas, p, state, est, sig):
             sig[j, i] = x[_B + i]
             sig[j, 3 + i] = 3.0 * math.sqrt(max(x[_P + 7 * i], 0.0))
             sig[j, 6 + i] = 3.0 * math.sqrt(max(x[_P + 7 * (3 + i)], 0.0))
+        sig[j, _SIG_RESETS] = x[m + 3]
         for i in range(ws.shape[1]):
             ws_out[j, i] = ws[j, i]
         _log_sample(j, q_st, st_info, sig)
@@ -363,20 +402,29 @@ class MEKF:
         1σ of the initial bias error per axis, rad/s (the filter starts with β̂ = 0).
     latency_steps : int
         The largest star-tracker latency, in control steps (the ring of stored steps is one longer).
+    monitor_samples : float
+        The bias monitor's memory, in star-tracker samples (its running mean's gain is 1/this; 0: no monitor).
+    monitor_threshold : float
+        The bound on the running mean of the normalised innovations (its 1σ is √(a/(2 − a)) ≈ 0.1 for 50 samples).
+    reset_bias_std : float
+        1σ of the bias error, rad/s, the monitor resets the bias covariance to.
     """
 
     name = "mekf"
     kernel = staticmethod(navigate_kernel)
 
-    def __init__(self, R_B, sigma_v, sigma_u, initial_bias_std: float, latency_steps: int):
+    def __init__(self, R_B, sigma_v, sigma_u, initial_bias_std: float, latency_steps: int,
+                 monitor_samples: float = 0.0, monitor_threshold: float = 0.8, reset_bias_std: float = 0.0):
         R = np.asarray(R_B, dtype=float)
         n = R.shape[0]
         if not np.all(np.linalg.eigvalsh(R) > 0):
             raise ValueError("the MEKF needs a star tracker with noise on every axis (R positive definite)")
         self.n = n
         self.L = int(latency_steps) + 1
+        gain = 1.0 / monitor_samples if monitor_samples > 0 else 0.0
         noise = np.column_stack([np.broadcast_to(sigma_v, n), np.broadcast_to(sigma_u, n),
-                                 np.full(n, float(initial_bias_std) ** 2)])
+                                 np.full(n, float(initial_bias_std) ** 2), np.full(n, gain),
+                                 np.full(n, float(monitor_threshold)), np.full(n, float(reset_bias_std) ** 2)])
         self._params = (np.ascontiguousarray(R.reshape(n, 9)), np.ascontiguousarray(noise),
                         np.array([self.L, FILTER], dtype=np.int64))
 
@@ -385,7 +433,7 @@ class MEKF:
         return self._params
 
     def initial_state(self, n_sat: int) -> np.ndarray:
-        return np.zeros((n_sat, _RING + self.L * _SLOT))
+        return np.zeros((n_sat, _RING + self.L * _SLOT + _MONITOR))
 
 
 # ----------------------------------------------------------------------------------------- the analytic truth

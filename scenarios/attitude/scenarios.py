@@ -255,11 +255,19 @@ class NavigationConfig:
     measurement_noise_scale: float = 1.0  # the filter's star-tracker 1σ = this × the spacecraft file's
     process_noise_scale: float = 1.0  # the filter's gyro σ_v, σ_u = this × the spacecraft file's
     design_check: bool = True  # refuse a funnel the navigation error does not fit (the design rule of docs/attitude.md)
+    bias_monitor_samples: float = 50.0  # star-tracker samples the bias monitor averages its innovations over (0: off)
+    bias_monitor_threshold: float = 0.8  # |mean normalised innovation| that resets the bias covariance (8σ at 50)
+    bias_reset_std_deg_h: float = 30.0  # deg/h, the bias 1σ the monitor resets the filter's covariance to
 
     def __post_init__(self):
-        for name in ("initial_bias_std_deg_h", "measurement_noise_scale", "process_noise_scale"):
+        for name in ("initial_bias_std_deg_h", "measurement_noise_scale", "process_noise_scale",
+                     "bias_monitor_threshold", "bias_reset_std_deg_h"):
             _finite(f"navigation.{name}", getattr(self, name))
             _above(f"navigation.{name}", getattr(self, name), 0.0)
+        _finite("navigation.bias_monitor_samples", self.bias_monitor_samples)
+        if self.bias_monitor_samples != 0 and not self.bias_monitor_samples >= 2:
+            raise ValueError(f"navigation.bias_monitor_samples must be 0 (off) or >= 2, got "
+                             f"{self.bias_monitor_samples!r}")
 
     def build(self, params: list[SatelliteParams], dt: float):
         """The navigation of ``kind`` for these spacecraft at control period dt."""
@@ -272,7 +280,9 @@ class NavigationConfig:
         latency = max(latency_steps(p.sensors.star_tracker.latency, dt) for p in params)
         return MEKF(R, self.process_noise_scale * np.array([x.angle_random_walk for x in g]),
                     self.process_noise_scale * np.array([x.rate_random_walk for x in g]),
-                    self.initial_bias_std_deg_h * DEG / 3600.0, latency)
+                    self.initial_bias_std_deg_h * DEG / 3600.0, latency, monitor_samples=self.bias_monitor_samples,
+                    monitor_threshold=self.bias_monitor_threshold,
+                    reset_bias_std=self.bias_reset_std_deg_h * DEG / 3600.0)
 
     def knowledge_std(self, p: SatelliteParams) -> np.ndarray:
         """The 1σ knowledge error this navigation predicts per B axis, rad (the design rule's σ_k): 0 for the ideal
