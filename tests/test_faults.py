@@ -240,7 +240,7 @@ def _slew_rw(*overrides):
 def test_the_detector_stays_silent_on_the_healthy_spacecraft_with_flight_sensors():
     out = _slew_rw()
     f = out.metrics["fdir"]
-    assert f["detections"] == [] and f["false_alarms"] == 0
+    assert f["detections"] == [] and f["false_alarms"] == 0 and out.metrics["bias_resets"] == 0
     resid = out.timeseries["fdir_residual"]
     limit = 20.0  # N m, the motors of rw_spacecraft.toml
     assert np.max(np.abs(resid)) < 0.01 * f["threshold_fraction"] * limit  # a hundredth of the threshold at most
@@ -327,3 +327,26 @@ def test_a_torque_drop_is_a_cut_the_controller_is_told_of_and_the_metrics_count(
     assert cut[(t >= 5.01) & (t < 12.0)].any() and not cut[t >= 12.0 + 1.0].any()
     assert m["saturated_time_s"] > 0 and not m["targets"]["torque_unsaturated"]["met"]
     assert m["funnel_widened_by"].startswith("the actuator cut the command") and m["recovered"]
+
+
+def test_the_filter_finds_a_gyro_bias_step_and_learns_the_new_bias():
+    """20 °/h at 30 s: the bias monitor resets the bias covariance within 3 s and the knowledge error 10 s on is a
+    fraction of what the filter without the monitor (its bias a random walk of σ_u = 1e-9) is left with."""
+    from scenarios.attitude.scenarios import SlewConfig, run_attitude
+    from scenarios.config import apply_overrides
+    from scenarios.registry import RunContext
+
+    b = math.radians(20.0) / 3600.0 / math.sqrt(3.0)
+    step = ('spacecraft.overrides=["faults = [{kind = \\"gyro_bias_step\\", '
+            f'bias_B = [{b}, {-b}, {b}], start = 30.0}}]"]')
+    runs = {}
+    for samples in (50.0, 0.0):
+        cfg = apply_overrides(SlewConfig(), ["t_final=45.0", step, f"navigation.bias_monitor_samples={samples}"])
+        runs[samples] = run_attitude(cfg, RunContext())
+    found, blind = runs[50.0], runs[0.0]
+    assert 30.0 < found.metrics["first_bias_reset_s"] < 33.0 and blind.metrics["bias_resets"] == 0
+    late = found.timeseries["t"] >= 40.0
+    err = {k: np.max(r.timeseries["knowledge_error_deg"][late]) for k, r in runs.items()}
+    assert err[50.0] < 0.3 * err[0.0]
+    bias = found.timeseries["bias_hat_B"][-1] - found.timeseries["bias_hat_B"][np.argmax(found.timeseries["t"] >= 30)]
+    assert np.allclose(bias, [b, -b, b], atol=0.1 * b)  # the step, learnt
