@@ -173,13 +173,16 @@ def cmd_check(args) -> int:
     """``pptc check NAME``: the run's checks and its feasibility report; runs and writes nothing."""
     scenario = _scenario(args.name)
     cfg = resolve_config(scenario, args.config, args.set or [], args.controller)
-    check_run(scenario, cfg, args.seed, args.prefix)  # the warnings too (an infeasible maneuver, an outage)
+    warnings = check_run(scenario, cfg, args.seed)
     if scenario.feasibility is None:
         print(f"{args.name}: every check passed (this scenario has no actuator to check the maneuver against)")
         return EXIT_OK
     from scenarios.attitude.table import feasibility_table
 
     report = scenario.feasibility(cfg, args.seed)
+    for text in warnings:  # what the table does not say (a star-tracker outage the funnel is not designed for)
+        if report.message not in text:
+            _err(args.prefix, f"warning: {text}")
     print(feasibility_table(report))
     return EXIT_OK if report.feasible else EXIT_FAILED
 

@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -29,7 +30,8 @@ def _help(command: str) -> str:
     from scenarios.cli import build_parser
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    return " ".join(sub.choices[command].format_help().split())  # the words, whatever the terminal's width
+    # the words, whatever the terminal's width (argparse may wrap a line after a hyphen: "ablation- constant-rate")
+    return re.sub(r"(\w)- (\w)", r"\1-\2", " ".join(sub.choices[command].format_help().split()))
 
 
 def test_compare_help_names_what_it_runs_and_where_it_writes():

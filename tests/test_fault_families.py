@@ -316,24 +316,24 @@ def test_the_summary_and_the_comparison_print_the_fault_lines():
 
 
 # ----------------------------------------------------------------------------------------- one run
-def test_a_wheel_failure_comparison_runs_and_reports_the_detector(tmp_path):
-    """Two samples of the wheel-failure family on slew-rw, cut short (31 s, 50 ms control): every controller flies
-    them, each row carries its drawn wheel and start, and the detector's report speaks of that fault."""
+def test_a_wheel_failure_campaign_runs_and_reports_the_detector(tmp_path, capsys):
+    """Two samples of the wheel-failure family on slew-rw, cut short (31 s, 50 ms control), flown by pptc (the
+    comparison's statistics are the same function, on hand-made rows above): each row carries its drawn wheel and
+    start, the detector's report speaks of that fault, and the summary and its printout count them."""
     from scenarios.campaign import read_rows
     from scenarios.cli import main
 
-    sets = ["scenario.t_final=31.0", "scenario.control.period=0.05"]
-    out = tmp_path / "cmp"
-    args = ["compare", "slew-rw", "--samples", "2", "--stress", "wheel-failure", "--out", str(out), "--quiet"]
-    assert main([*args, *(a for s in sets for a in ("--set", s))]) == 0
-    comparison = json.loads((out / "comparison.json").read_text())
-    for kind, s in comparison["metrics"].items():
-        rows, _ = read_rows(out / kind)
-        for r in rows.values():
-            wheel = r["params"]["fault_wheel"]
-            fault = {"wheel": wheel, "name": f"wheel{wheel}", "fault": "wheel_off",
-                     "start_s": r["params"]["fault_start_s"], "end_s": None}
-            assert r["metrics"]["fdir"]["wheel_faults"] == [fault]
-        assert s["faults"]["samples_with_fault"] == 2 and s["faults"]["fdir"]["with_wheel_fault"] == 2
-        assert s["faults"]["fdir"] == fault_summary(list(rows.values()))["fdir"]
-    assert " ".join(comparison["table"].split()).count("wheel faults 2: detected ") == len(comparison["metrics"])
+    out = tmp_path / "mc"
+    args = ["montecarlo", "slew-rw", "--config", "scenarios/configs/stress/wheel-failure-slew-rw.toml", "--samples",
+            "2", "--out", str(out), "--set", "scenario.t_final=31.0", "--set", "scenario.control.period=0.05"]
+    assert main(args) in (0, 1)
+    rows, _ = read_rows(out)
+    for r in rows.values():
+        wheel = r["params"]["fault_wheel"]
+        fault = {"wheel": wheel, "name": f"wheel{wheel}", "fault": "wheel_off",
+                 "start_s": r["params"]["fault_start_s"], "end_s": None}
+        assert r["metrics"]["fdir"]["wheel_faults"] == [fault]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["faults"]["samples_with_fault"] == 2 and summary["faults"]["fdir"]["with_wheel_fault"] == 2
+    assert summary["faults"]["fdir"] == fault_summary(list(rows.values()))["fdir"]
+    assert "wheel faults 2: detected " in " ".join(capsys.readouterr().out.split())
