@@ -34,7 +34,6 @@ Kinds:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,7 +51,7 @@ __all__ = [
     "TorqueDrop",
     "WheelOff",
     "WheelStuck",
-    "fault_from_mapping",
+    "fault_class",
     "pack_actuator_faults",
     "pack_bias_steps",
 ]
@@ -162,32 +161,11 @@ FAULT_KINDS = tuple(_KINDS)
 _WHEEL_FAULTS = (WheelOff, WheelStuck)
 
 
-def fault_from_mapping(data: Any, where: str, source: str = "") -> Fault:
-    """One ``[[faults]]`` table (``kind`` and the kind's keys); errors name ``source``, ``where`` (``faults[i]``) and
-    the key."""
-    where_s = f"{source}: {where}" if source else where
-    if not isinstance(data, Mapping):
-        raise TypeError(f"{where_s} must be a table with a kind, got {data!r}")
-    kind = data.get("kind")
+def fault_class(kind: Any) -> type:
+    """The dataclass of a fault ``kind`` (ValueError naming the kinds there are)."""
     if kind not in _KINDS:
-        raise ValueError(f"{where_s}.kind must be one of {', '.join(FAULT_KINDS)}, got {kind!r}")
-    cls = _KINDS[kind]
-    from dataclasses import MISSING, fields
-
-    allowed = {f.name for f in fields(cls)}
-    required = {f.name for f in fields(cls) if f.default is MISSING}
-    rest = {k: x for k, x in data.items() if k != "kind"}
-    unknown = sorted(set(rest) - allowed)
-    if unknown:
-        raise ValueError(f"{where_s} ({kind}): unknown key(s) {unknown!r}; allowed: {sorted(allowed)!r}")
-    missing = sorted(required - set(rest))
-    if missing:
-        raise ValueError(f"{where_s} ({kind}): missing required key(s) {missing!r}")
-    try:
-        return cls(**rest)
-    except (TypeError, ValueError) as exc:
-        text = str(exc).replace("fault.", f"{where}.")
-        raise type(exc)(f"{source}: {text} ({kind})" if source else f"{text} ({kind})") from None
+        raise ValueError(f"kind must be one of {', '.join(FAULT_KINDS)}, got {kind!r}")
+    return _KINDS[kind]
 
 
 def check_faults(faults: tuple, n_wheels: int) -> None:

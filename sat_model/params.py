@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from sat_model import _validate as v
-from sat_model.faults import FAULT_KINDS, check_faults, fault_from_mapping
+from sat_model.faults import FAULT_KINDS, check_faults, fault_class
 
 __all__ = [
     "Disturbance",
@@ -743,13 +743,29 @@ def _from_mapping(data: Mapping[str, Any], source: str) -> SatelliteParams:
     raw_faults = top.get("faults", [])
     if not isinstance(raw_faults, list):
         raise TypeError(f"{source}: faults must be an array of tables ([[faults]]), got {raw_faults!r}")
-    faults = tuple(fault_from_mapping(f, f"faults[{i}]", source) for i, f in enumerate(raw_faults))
+    faults = tuple(_fault(f, f"faults[{i}]", source) for i, f in enumerate(raw_faults))
     try:
         return SatelliteParams(
             hub=hub, actuator=actuator, panels=panels, sensors=sensors, disturbance=disturbance, faults=faults
         )
     except (TypeError, ValueError) as exc:
         raise type(exc)(f"{source}: {exc}") from None
+
+
+def _fault(data: Any, where: str, source: str) -> Any:
+    """One ``[[faults]]`` table: ``kind`` and that kind's keys; errors name the file, ``faults[i]`` and the key."""
+    if not isinstance(data, Mapping):
+        raise TypeError(f"{source}: {where} must be a table with a kind, got {data!r}")
+    try:
+        cls = fault_class(data.get("kind"))
+    except ValueError as exc:
+        raise ValueError(f"{source}: {where}.{exc}") from None
+    kind = data["kind"]
+    table = _table({k: x for k, x in data.items() if k != "kind"}, f"{source}: {where} ({kind})", *_fields(cls))
+    try:
+        return cls(**table)
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"{source}: {str(exc).replace('fault.', f'{where}.')} ({kind})") from None
 
 
 def _disturbance(data: Any, source: str) -> Disturbance:

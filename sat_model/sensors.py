@@ -86,6 +86,16 @@ def _star_tracker(k, dt, j, q, st_f, st_i, outages, noise, state, q_st, st_info)
         s[_FLYING] = 1.0
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _bias_step(j, t, bias_steps, i):
+    """Axis i of the bias steps (rows b (3), start, end) of satellite j on at time t."""
+    acc = 0.0
+    for g in range(bias_steps.shape[1] // 5):
+        if bias_steps[j, 5 * g + 3] <= t < bias_steps[j, 5 * g + 4]:
+            acc += bias_steps[j, 5 * g + i]
+    return acc
+
+
 @njit(cache=True, error_model="numpy")
 def _gyro(k, dt, j, q, w_true, gyro_f, bias_steps, noise, state, omega_out):
     """This sample's integrated rate plus bias and noise; the bias takes its random-walk step. A bias step on at the
@@ -93,11 +103,6 @@ def _gyro(k, dt, j, q, w_true, gyro_f, bias_steps, noise, state, omega_out):
     s = state[j]
     sv, su = gyro_f[j, 0], gyro_f[j, 1]
     t = k * dt
-    step = np.zeros(3)
-    for g in range(bias_steps.shape[1] // 5):
-        if bias_steps[j, 5 * g + 3] <= t < bias_steps[j, 5 * g + 4]:
-            for i in range(3):
-                step[i] += bias_steps[j, 5 * g + i]
     phi, dq = np.empty(3), np.empty(4)
     if k > 0:
         quat_conj_multiply_into(s[_Q_PREV : _Q_PREV + 4], q, dq)
@@ -106,11 +111,13 @@ def _gyro(k, dt, j, q, w_true, gyro_f, bias_steps, noise, state, omega_out):
         for i in range(3):
             b_old = s[_BIAS + i]
             b_new = b_old + su * math.sqrt(dt) * noise[j, 6 + i]
-            omega_out[j, i] = phi[i] / dt + 0.5 * (b_old + b_new) + white * noise[j, 3 + i] + step[i]
+            omega_out[j, i] = (phi[i] / dt + 0.5 * (b_old + b_new) + white * noise[j, 3 + i]
+                               + _bias_step(j, t, bias_steps, i))
             s[_BIAS + i] = b_new
     else:
         for i in range(3):
-            omega_out[j, i] = w_true[j, i] + s[_BIAS + i] + sv / math.sqrt(dt) * noise[j, 3 + i] + step[i]
+            omega_out[j, i] = (w_true[j, i] + s[_BIAS + i] + sv / math.sqrt(dt) * noise[j, 3 + i]
+                               + _bias_step(j, t, bias_steps, i))
     for i in range(4):
         s[_Q_PREV + i] = q[i]
 
