@@ -29,7 +29,7 @@ from sat_model.sensors import latency_steps, period_steps
 from scenarios.attitude.chains import AttitudeChain
 from scenarios.attitude.control import AttitudeController, DSCAttitude, MRPFeedback, PPTCAttitude
 from scenarios.attitude.fdir import FdirParams
-from scenarios.attitude.feasibility import Feasibility, feasibility, reference_samples
+from scenarios.attitude.feasibility import Feasibility, ReferenceSamples, feasibility, reference_samples
 from scenarios.attitude.guidance import GroundScan, Guidance, SmoothEigenaxisSlew, StepReference
 from scenarios.attitude.loop import SHARED_COLUMNS, AttitudeLoop, AttitudeResult, truth_layout
 from scenarios.attitude.metrics import MetricsSetup
@@ -449,6 +449,7 @@ class Built:
     metrics: MetricsSetup
     feasibility: list[Feasibility]  # one per satellite: the maneuver against the actuator at this design
     J0: np.ndarray  # (N, 3, 3) the controller's inertias
+    reference: ReferenceSamples  # the reference the feasibility check sampled
     initial_sigma_BN: np.ndarray  # (N, 3)
 
     def loop(self, log: bool = True) -> AttitudeLoop:
@@ -464,8 +465,7 @@ class Built:
         p = self.params[j]
         keep = tuple(w for i, w in enumerate(p.wheels) if i not in wheels)
         degraded = dataclasses.replace(p, actuator=dataclasses.replace(p.actuator, wheels=keep), faults=())
-        ref = reference_samples(self.config, self.guidance)
-        return feasibility(self.config, degraded, self.J0[j], ref, self.initial_sigma_BN[j])
+        return feasibility(self.config, degraded, self.J0[j], self.reference, self.initial_sigma_BN[j])
 
 
 def _torque_limit(p: SatelliteParams) -> float:
@@ -489,21 +489,21 @@ def build(cfg: SlewConfig, params: list[SatelliteParams], *, nominal_inertia: np
     guidance = cfg.reference.guidance()
     yardstick = cfg.controller.pptc_design().funnel
     _check_start(cfg, controller, guidance, initial_sigma_BN, len(params))
-    feasible = _feasibility(cfg, params, J0, guidance, initial_sigma_BN)
+    ref = reference_samples(cfg, guidance)
+    s0 = np.zeros((len(params), 3)) if initial_sigma_BN is None else np.asarray(initial_sigma_BN, dtype=float)
+    feasible = _feasibility(cfg, params, J0, ref, s0)
     steps = round(cfg.t_final / cfg.control.period) + 1
     if log:
         _check_log_size(cfg, steps, params, controller)
     setup = MetricsSetup(dt=cfg.control.period, T=cfg.controller.T, n_steps=steps, precision_deg=cfg.precision_deg,
                          margin_target=cfg.margin_target, torque_limit=_torque_limit(params[0]),
                          n_panels=len(params[0].panels), n_wheels=len(params[0].wheels))
-    s0 = np.zeros((len(params), 3)) if initial_sigma_BN is None else np.asarray(initial_sigma_BN, dtype=float)
-    return Built(cfg, list(params), controller, navigation, guidance, yardstick, setup, feasible, J0, s0)
+    return Built(cfg, list(params), controller, navigation, guidance, yardstick, setup, feasible, J0, ref, s0)
 
 
-def _feasibility(cfg: SlewConfig, params, J0, guidance, initial_sigma_BN) -> list[Feasibility]:
-    """Each spacecraft's feasibility report; with controller.on_infeasible = "refuse", a ConfigError if one fails."""
-    ref = reference_samples(cfg, guidance)
-    s0 = np.zeros((len(params), 3)) if initial_sigma_BN is None else np.asarray(initial_sigma_BN, dtype=float)
+def _feasibility(cfg: SlewConfig, params, J0, ref: ReferenceSamples, s0: np.ndarray) -> list[Feasibility]:
+    """Each spacecraft's feasibility report (initial attitudes ``s0`` (N, 3)); with controller.on_infeasible =
+    "refuse", a ConfigError if one fails."""
     reports = [feasibility(cfg, p, J0[j], ref, s0[j]) for j, p in enumerate(params)]
     bad = [(j, r) for j, r in enumerate(reports) if not r.feasible]
     if bad and cfg.controller.on_infeasible == "refuse":
